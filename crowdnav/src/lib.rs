@@ -1,0 +1,1 @@
+//! The CrowdNav benchmark environment, ORCA, and metrics.

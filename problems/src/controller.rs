@@ -1,0 +1,87 @@
+//! The controller interface shared by every robot policy: observation in, action out.
+//!
+//! `crowdnav` drives any [`Controller`]; the MPC controllers of this crate and the ORCA policy of
+//! `crowdnav` both implement it, so no crate depends on the simulator.
+
+use std::time::Duration;
+
+/// The robot's own state as the controller sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotState {
+    /// Position (m).
+    pub position: [f64; 2],
+    /// Velocity (m/s). For the unicycle this is `v * (cos theta, sin theta)` of the last step.
+    pub velocity: [f64; 2],
+    /// Heading (rad).
+    pub heading: f64,
+    /// Forward speed of the unicycle (m/s); the norm of `velocity` for other models.
+    pub speed: f64,
+    /// Radius (m).
+    pub radius: f64,
+    /// Preferred speed (m/s).
+    pub v_pref: f64,
+}
+
+/// One human as observed: position, velocity and radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Human {
+    /// Position (m).
+    pub position: [f64; 2],
+    /// Velocity (m/s).
+    pub velocity: [f64; 2],
+    /// Radius (m).
+    pub radius: f64,
+}
+
+/// Everything a controller may read at one control step.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a> {
+    /// The robot's state.
+    pub robot: RobotState,
+    /// The robot's goal position (m).
+    pub goal: [f64; 2],
+    /// The humans, in the environment's order.
+    pub humans: &'a [Human],
+    /// Control (and simulation) time step (s).
+    pub time_step: f64,
+}
+
+/// The command a controller issues for one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Action {
+    /// Holonomic velocity command (m/s), applied for the whole step.
+    Velocity([f64; 2]),
+    /// Double-integrator acceleration (m/s^2), applied for the whole step.
+    Acceleration([f64; 2]),
+    /// Unicycle forward speed (m/s) and turn rate (rad/s), applied for the whole step.
+    Unicycle {
+        /// Forward speed.
+        v: f64,
+        /// Turn rate.
+        omega: f64,
+    },
+    /// Full stop: the robot's velocity becomes zero and it stays where it is for the step
+    /// (the braking of the paper's Algorithm 1).
+    Brake,
+}
+
+/// What a controller returns for one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    /// The command to apply.
+    pub action: Action,
+    /// True when the optimiser failed and the controller fell back to braking.
+    pub solver_failed: bool,
+    /// Wall time of the solve, `None` for policies that do not solve an optimisation problem.
+    pub solve_time: Option<Duration>,
+}
+
+/// A robot policy: observation in, action out.
+pub trait Controller: Send {
+    /// Name used in tables and files (e.g. `"Ours"`, `"MPC-D-CBF"`, `"ORCA"`).
+    fn name(&self) -> &str;
+    /// Forget all state from a previous episode (warm starts included).
+    fn reset(&mut self);
+    /// Decide the action for this step.
+    fn act(&mut self, obs: &Observation<'_>) -> Decision;
+}

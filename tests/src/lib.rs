@@ -1,0 +1,1 @@
+//! Cross-validation against CasADi-generated C code and IPOPT fixtures.

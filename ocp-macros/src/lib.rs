@@ -1,9 +1,154 @@
 //! `ocp!`: declarative optimal-control specs compiled to exact, sparse derivative code.
+//!
+//! The macro takes one spec and emits a unit struct implementing
+//! `ocp_runtime::model::OcpModel`: a static layout, static sparsity patterns, and straight-line
+//! code for every function's value, Jacobian and weighted Hessian. Derivatives are exact
+//! (symbolic, on a hash-consed DAG shared by all outputs of a function), structurally zero
+//! entries are never stored, and evaluation never allocates.
+//!
+//! # Example
+//!
+//! ```
+//! use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
+//!
+//! ocp_macros::ocp! {
+//!     /// Double integrator, SCMPC-CBF with D-GCBF.
+//!     pub struct DiOurs;
+//!     horizon = 10;
+//!     states { px, py, vx, vy }
+//!     inputs { ax, ay }
+//!     params { dt, gx, gy, w_pos, w_u, w_term, r_robot, v_max, a_max, gamma, eta, alpha }
+//!     stage_params { }
+//!     obstacles[5] { ox, oy, orad }
+//!     dynamics {
+//!         let h2 = 0.5 * dt * dt;
+//!         px = px + dt * vx + h2 * ax;
+//!         py = py + dt * vy + h2 * ay;
+//!         vx = vx + dt * ax;
+//!         vy = vy + dt * ay;
+//!     }
+//!     stage_cost { w_pos * ((px - gx).powi(2) + (py - gy).powi(2)) + w_u * (ax * ax + ay * ay) }
+//!     terminal_cost { w_term * ((px - gx).powi(2) + (py - gy).powi(2)) }
+//!     bounds { ax: -a_max..=a_max, ay: -a_max..=a_max, vx: ..=v_max }
+//!     path { vx * vx + vy * vy <= v_max * v_max; }
+//!     barrier h { (px - ox).hypot(py - oy) - (r_robot + orad) }
+//!     distance(h);
+//!     dcbf(h, gamma);
+//!     soft_dcbf(h, gamma, alpha);
+//!     gcbf(h, eta);
+//! }
+//!
+//! let m = DiOurs;
+//! assert_eq!(m.layout().barrier_degrees, &[1]);
+//! assert_eq!((DiOurs::NX, DiOurs::NU, DiOurs::PARAM_GAMMA), (4, 2, 9));
+//! let p = [0.1, 1.0, 2.0, 1.0, 0.1, 10.0, 0.3, 1.0, 1.0, 0.1, 0.3, 100.0];
+//! let a = StageArgs { x: &[0.0, 0.0, 1.0, 0.0], u: &[0.5, 0.0], p: &p, s: &[], o: &[] };
+//! let mut next = [0.0; 4];
+//! m.value(StageFn::Dynamics, &a, &mut next);
+//! assert!((next[0] - (0.1 + 0.5 * 0.01 * 0.5)).abs() < 1e-15);
+//! ```
+//!
+//! # Grammar
+//!
+//! After the struct line (outer attributes such as doc comments are forwarded to the struct),
+//! sections come in any order. `horizon`, `states`, `inputs`, `dynamics` and `stage_cost` are
+//! required; the others are optional (an absent terminal cost is `0`, an absent `path` has no
+//! rows, and so on).
+//!
+//! - `horizon = N;` an integer literal `>= 1`.
+//! - `states { .. }`, `inputs { .. }`: scalar names. `params { .. }`, `stage_params { .. }`:
+//!   names, or vectors `goal[2]` declaring `goal[0]`, `goal[1]` (flattened in the layout as
+//!   `"goal[0]"`, `"goal[1]"`). Every declared name is unique across all lists.
+//! - `obstacles[M] { fields }`: `M` obstacles, each with per-stage values `fields`, readable
+//!   only inside barriers.
+//! - `dynamics { .. }`: `let name = expr;` bindings and one `state = expr;` per state. All
+//!   right-hand sides read the current stage (assignments are simultaneous).
+//! - `stage_cost { .. }`, `terminal_cost { .. }`, `barrier name { .. }`: `let` bindings followed
+//!   by one expression without `;`. The terminal cost must not read inputs; a barrier must not
+//!   read inputs and must depend on a state; obstacle fields are read only in barriers.
+//! - `bounds { name: lo..=hi, .. }`: states or inputs, each side optional (`lo..`, `..=hi`).
+//!   A side is a number literal, a scalar parameter `p`, `-p`, or `literal * p`.
+//! - `path { a >= b; c <= d; }`: rows, with `let` bindings allowed between them. The value of a
+//!   row is `a - b` for `a >= b` and `b - a` for `a <= b`, constrained `>= 0`. Rows whose value
+//!   depends on an input become `StageFn::Path` (imposed at `k = 0..N-1`); the others become
+//!   `StageFn::StatePath` (imposed at `k = 1..N`), both in source order.
+//! - Safety lines: `distance(h);`, `dcbf(h, gamma);`, `soft_dcbf(h, gamma, alpha);` with an
+//!   optional `norm = l1` (the default) or `norm = l2sq`, and `gcbf(h, eta);` with an optional
+//!   `degree = d` overriding the computed relative degree. Rates and penalties are parameters
+//!   or number literals.
+//!
+//! Expressions use `+ - * /`, unary `-`, parentheses, number literals, declared names, `let`
+//! names, vector elements `goal[1]` (literal index, range checked), and the functions `sqrt,
+//! exp, ln, sin, cos, tan, tanh, atan2, hypot, powi, powf`, as methods (`x.sqrt()`,
+//! `y.atan2(x)`, `a.hypot(b)`, `x.powi(2)`, `x.powf(y)`) or free calls (`sqrt(x)`,
+//! `atan2(y, x)`). The exponent of `powi` is an integer literal. Non-smooth functions (`abs`,
+//! `min`, `max`, `signum`, `floor`, ...) are rejected.
+//!
+//! # Derivative conventions
+//!
+//! Derivatives are the textbook ones, built symbolically with constant folding and the
+//! identities `x*0 = 0`, `x*1 = x`, `x+0 = x`, `x-x = 0`. They are not defined where the
+//! function is not differentiable: `sqrt` at `0`, `hypot` at `(0, 0)`, `atan2` at `(0, 0)`,
+//! `ln` and `powf(a, b)` for `a <= 0`; evaluating there yields non-finite values, so a spec must
+//! keep such points out of its domain (a barrier `hypot` is fine away from the obstacle centre).
+//!
+//! # What is emitted
+//!
+//! `struct Name;` (deriving `Clone, Copy, Debug, Default`), inherent constants `NX, NU, NP, NS,
+//! NO, HORIZON, OBSTACLES` and index constants `STATE_<NAME>`, `INPUT_<NAME>`, `PARAM_<NAME>`,
+//! `STAGE_PARAM_<NAME>` (first element of a vector), and the `OcpModel` impl. The functions are
+//! `Dynamics` (`nx` outputs), `StageCost`, `TerminalCost`, `Path`, `StatePath` and
+//! `Barrier(b)` (one output each call, for one obstacle). Jacobians have columns `[x; u]`;
+//! Hessians are the lower triangle of `sum_i w_i d2F_i/d(x,u)2`; patterns are sorted by column,
+//! then row. A `StageFn::Barrier(b)` with no barrier `b` has an empty [`FnInfo`] (zero outputs)
+//! and its evaluation writes nothing.
+//!
+//! # Errors
+//!
+//! Every problem is reported in one compile, each pointing at the offending tokens: unknown
+//! names, wrong dimensions or indices, duplicate declarations, sections or assignments,
+//! unsupported functions or operators, wrong argument counts, missing sections or dynamics,
+//! barriers that read inputs, do not depend on the state, or never reach the input through the
+//! dynamics, unknown barriers and wrong arities in safety lines, a terminal cost reading an
+//! input, a bad horizon, obstacle fields outside barriers, and relative degrees above the
+//! horizon. On error the struct is still emitted (with a stub impl) so that uses elsewhere do
+//! not produce follow-up errors.
+//!
+//! # Relative degree
+//!
+//! With `D_1` the states of `x_{t+1}` depending structurally on `u_t` and `D_{j+1}` the states
+//! of `x_{t+j+1}` depending on a state in `D_j`, a barrier's degree is the least `j` for which it
+//! reads a state in `D_j` (exact discretisation of a double integrator: 1; forward Euler: 2;
+//! unicycle: 1).
+//!
+//! [`FnInfo`]: https://docs.rs/ocp-runtime
+#![warn(missing_docs)]
+
 use proc_macro::TokenStream;
+
+mod check;
+mod ctxt;
+mod degree;
+mod diff;
+mod emit;
+mod ir;
+mod items;
+mod lower;
+mod parse;
 
 /// Declares an optimal-control problem (grammar documented in the crate docs).
 #[proc_macro]
 pub fn ocp(input: TokenStream) -> TokenStream {
-    let _ = input;
-    TokenStream::new()
+    expand(input.into()).into()
+}
+
+fn expand(input: proc_macro2::TokenStream) -> proc_macro2::TokenStream {
+    let spec = match parse::parse_spec(input) {
+        Ok(spec) => spec,
+        Err((header, e)) => return emit::fallback(header.as_ref(), e),
+    };
+    match check::check(spec) {
+        Ok(mut model) => emit::emit(&mut model),
+        Err((header, e)) => emit::fallback(Some(&header), e),
+    }
 }

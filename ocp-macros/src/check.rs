@@ -1,0 +1,493 @@
+//! Validation of a parsed spec and its lowering into a [`Model`].
+//!
+//! All problems are gathered in one [`Ctxt`] pass. Declarations come first (so names used
+//! before their section still resolve), then every block is lowered and checked.
+
+use crate::ctxt::Ctxt;
+use crate::degree::{relative_degree, DynamicsSparsity};
+use crate::diff::Diff;
+use crate::ir::{Graph, Id, Var};
+use crate::items::{bound, safety, SafetySpec, Scalar};
+use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
+use crate::parse::{Block, Decl, Header, Section, Spec, Stmt};
+use syn::{BinOp, Expr, Ident};
+
+/// A box bound on one state or input component.
+pub struct BoundSpec {
+    /// Component index.
+    pub index: usize,
+    /// Lower side.
+    pub lower: Option<Scalar>,
+    /// Upper side.
+    pub upper: Option<Scalar>,
+}
+
+/// A validated spec, lowered into one DAG.
+pub struct Model {
+    /// The struct line.
+    pub header: Header,
+    /// Horizon `N`.
+    pub horizon: usize,
+    /// State names.
+    pub states: Vec<String>,
+    /// Input names.
+    pub inputs: Vec<String>,
+    /// Flattened global parameter names.
+    pub params: Vec<String>,
+    /// Flattened stage parameter names.
+    pub stage_params: Vec<String>,
+    /// Declared parameter names with their first flattened index.
+    pub param_decls: Vec<(String, usize)>,
+    /// Declared stage parameter names with their first flattened index.
+    pub stage_param_decls: Vec<(String, usize)>,
+    /// Number of obstacles.
+    pub obstacles: usize,
+    /// Obstacle field names.
+    pub obstacle_fields: Vec<String>,
+    /// The expression DAG holding every function.
+    pub graph: Graph,
+    /// Derivative builder over `graph`.
+    pub diff: Diff,
+    /// `x+` per state.
+    pub dynamics: Vec<Id>,
+    /// Stage cost.
+    pub stage_cost: Id,
+    /// Terminal cost.
+    pub terminal_cost: Id,
+    /// Path rows reading the input.
+    pub path: Vec<Id>,
+    /// Path rows on the state only.
+    pub state_path: Vec<Id>,
+    /// Barriers: name and expression.
+    pub barriers: Vec<(String, Id)>,
+    /// Relative degree per barrier.
+    pub degrees: Vec<usize>,
+    /// Input bounds.
+    pub input_bounds: Vec<BoundSpec>,
+    /// State bounds.
+    pub state_bounds: Vec<BoundSpec>,
+    /// Safety constraints.
+    pub safety: Vec<SafetySpec>,
+}
+
+struct Decls {
+    syms: Symbols,
+    states: Vec<String>,
+    inputs: Vec<String>,
+    params: Vec<String>,
+    stage_params: Vec<String>,
+    param_decls: Vec<(String, usize)>,
+    stage_param_decls: Vec<(String, usize)>,
+    obstacles: usize,
+    obstacle_fields: Vec<String>,
+}
+
+const REQUIRED: &[&str] = &["horizon", "states", "inputs", "dynamics", "stage_cost"];
+
+/// Checks and lowers a spec. On error the header comes back for the fallback output.
+pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
+    let cx = Ctxt::default();
+    let Spec { header, sections } = spec;
+    // Section bookkeeping: duplicates and missing required sections.
+    let mut seen: Vec<&Ident> = Vec::new();
+    for s in &sections {
+        let key = match s {
+            Section::Horizon(k, _)
+            | Section::Names(k, _)
+            | Section::Obstacles(k, ..)
+            | Section::Block(k, _)
+            | Section::Bounds(k, _) => k,
+            Section::Barrier(..) | Section::Safety(..) => continue,
+        };
+        if seen.iter().any(|k| *k == key) {
+            cx.error(key, format!("duplicate section `{key}`"));
+        } else {
+            seen.push(key);
+        }
+    }
+    for r in REQUIRED {
+        if !seen.iter().any(|k| *k == r) {
+            cx.error(&header.name, format!("missing required section `{r}`"));
+        }
+    }
+    let find = |name: &str| {
+        sections.iter().find(|s| match s {
+            Section::Horizon(k, _)
+            | Section::Names(k, _)
+            | Section::Obstacles(k, ..)
+            | Section::Block(k, _)
+            | Section::Bounds(k, _) => k == name,
+            _ => false,
+        })
+    };
+    let horizon = match find("horizon") {
+        Some(Section::Horizon(_, e)) => match int_literal(e) {
+            Some(n) if n >= 1 => n as usize,
+            _ => {
+                cx.error(e, "the horizon must be an integer literal >= 1");
+                1
+            }
+        },
+        _ => 1,
+    };
+    let decls = declarations(&cx, &sections);
+    let mut g = Graph::default();
+    let mut diff = Diff::default();
+    let scope = |context, what: &str| Scope {
+        syms: &decls.syms,
+        lets: Vec::new(),
+        context,
+        what: what.to_string(),
+    };
+    let dynamics = match find("dynamics") {
+        Some(Section::Block(key, b)) => {
+            dynamics(&cx, &mut g, scope(Context::Stage, ""), key, b, &decls)
+        }
+        _ => None,
+    };
+    let zero = g.constant(0.0);
+    let stage_cost = match find("stage_cost") {
+        Some(Section::Block(key, b)) => {
+            cost(&cx, &mut g, scope(Context::Stage, "stage cost"), key, b)
+        }
+        _ => None,
+    }
+    .unwrap_or(zero);
+    let terminal_cost = match find("terminal_cost") {
+        Some(Section::Block(key, b)) => cost(
+            &cx,
+            &mut g,
+            scope(Context::Terminal, "the terminal cost"),
+            key,
+            b,
+        ),
+        _ => None,
+    }
+    .unwrap_or(zero);
+    let (mut path, mut state_path) = (Vec::new(), Vec::new());
+    if let Some(Section::Block(_, b)) = find("path") {
+        let mut sc = scope(Context::Stage, "path");
+        for row in path_rows(&cx, &mut g, &mut sc, b) {
+            if diff.leaves(&g, row).iter().any(|v| matches!(v, Var::U(_))) {
+                path.push(row);
+            } else {
+                state_path.push(row);
+            }
+        }
+    }
+    let mut barriers: Vec<(String, Id)> = Vec::new();
+    let mut barrier_idents: Vec<&Ident> = Vec::new();
+    for s in &sections {
+        let Section::Barrier(name, b) = s else {
+            continue;
+        };
+        let what = format!("barrier `{name}`");
+        let lowered = cost(&cx, &mut g, scope(Context::Barrier, &what), name, b);
+        if barrier_idents.iter().any(|n| *n == name) {
+            cx.error(name, format!("duplicate barrier `{name}`"));
+            continue;
+        }
+        let h = lowered.unwrap_or(zero);
+        if lowered.is_some() && !diff.leaves(&g, h).iter().any(|v| matches!(v, Var::X(_))) {
+            cx.error(
+                name,
+                format!("barrier `{name}` does not depend on any state"),
+            );
+        }
+        barrier_idents.push(name);
+        barriers.push((name.to_string(), h));
+    }
+    let (mut input_bounds, mut state_bounds) = (Vec::new(), Vec::new());
+    if let Some(Section::Bounds(_, items)) = find("bounds") {
+        let mut done: Vec<String> = Vec::new();
+        for (name, e) in items {
+            let Some((is_input, b)) = bound(&cx, &decls.syms, name, e) else {
+                continue;
+            };
+            if done.contains(&name.to_string()) {
+                cx.error(name, format!("duplicate bounds for `{name}`"));
+                continue;
+            }
+            done.push(name.to_string());
+            if is_input {
+                input_bounds.push(b)
+            } else {
+                state_bounds.push(b)
+            }
+        }
+    }
+    // Relative degrees need complete dynamics.
+    let mut degrees = vec![1; barriers.len()];
+    if let Some(f) = &dynamics {
+        let nx = decls.states.len();
+        let nu = decls.inputs.len();
+        let sp = DynamicsSparsity {
+            fx: f
+                .iter()
+                .map(|&r| {
+                    (0..nx)
+                        .filter(|&j| has(&mut diff, &mut g, r, Var::X(j)))
+                        .collect()
+                })
+                .collect(),
+            fu: f
+                .iter()
+                .map(|&r| (0..nu).any(|j| has(&mut diff, &mut g, r, Var::U(j))))
+                .collect(),
+        };
+        for (b, (name, h)) in barriers.iter().enumerate() {
+            let reads: Vec<usize> = (0..nx)
+                .filter(|&j| has(&mut diff, &mut g, *h, Var::X(j)))
+                .collect();
+            match relative_degree(&sp, &reads) {
+                Some(d) => degrees[b] = d,
+                None if !reads.is_empty() => cx.error(
+                    barrier_idents[b],
+                    format!("barrier `{name}` never depends on the input through the dynamics"),
+                ),
+                None => {}
+            }
+        }
+    }
+    let names: Vec<&str> = barriers.iter().map(|(n, _)| n.as_str()).collect();
+    let mut safeties = Vec::new();
+    for s in &sections {
+        let Section::Safety(key, args) = s else {
+            continue;
+        };
+        if let Some(sf) = safety(&cx, &decls.syms, key, args, &names, &degrees, horizon) {
+            safeties.push(sf);
+        }
+    }
+    if let Err(e) = cx.finish() {
+        return Err((header, e));
+    }
+    Ok(Model {
+        header,
+        horizon,
+        states: decls.states,
+        inputs: decls.inputs,
+        params: decls.params,
+        stage_params: decls.stage_params,
+        param_decls: decls.param_decls,
+        stage_param_decls: decls.stage_param_decls,
+        obstacles: decls.obstacles,
+        obstacle_fields: decls.obstacle_fields,
+        graph: g,
+        diff,
+        dynamics: dynamics.unwrap_or_default(),
+        stage_cost,
+        terminal_cost,
+        path,
+        state_path,
+        barriers,
+        degrees,
+        input_bounds,
+        state_bounds,
+        safety: safeties,
+    })
+}
+
+fn has(diff: &mut Diff, g: &mut Graph, f: Id, v: Var) -> bool {
+    let d = diff.derive(g, f, v);
+    !g.is_const(d, 0.0)
+}
+
+fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
+    let mut d = Decls {
+        syms: Symbols::new(),
+        states: Vec::new(),
+        inputs: Vec::new(),
+        params: Vec::new(),
+        stage_params: Vec::new(),
+        param_decls: Vec::new(),
+        stage_param_decls: Vec::new(),
+        obstacles: 0,
+        obstacle_fields: Vec::new(),
+    };
+    let declare = |d: &mut Decls, name: &Ident, sym: Sym| {
+        let s = name.to_string();
+        if d.syms.contains_key(&s) {
+            cx.error(name, format!("duplicate declaration of `{s}`"));
+            false
+        } else {
+            d.syms.insert(s, sym);
+            true
+        }
+    };
+    for s in sections {
+        match s {
+            Section::Names(key, list) => {
+                let kind = key.to_string();
+                for Decl { name, len } in list {
+                    let n = match len {
+                        None => None,
+                        Some(l) => match l.base10_parse::<usize>() {
+                            Ok(n) if n >= 1 && (kind == "params" || kind == "stage_params") => {
+                                Some(n)
+                            }
+                            Ok(n) if n >= 1 => {
+                                cx.error(l, format!("{kind} are scalars; vectors are only allowed in params and stage_params"));
+                                continue;
+                            }
+                            _ => {
+                                cx.error(l, "a vector length must be an integer literal >= 1");
+                                continue;
+                            }
+                        },
+                    };
+                    let flat = |base: &str| match n {
+                        None => vec![base.to_string()],
+                        Some(n) => (0..n).map(|i| format!("{base}[{i}]")).collect(),
+                    };
+                    let text = name.to_string();
+                    let sym = match kind.as_str() {
+                        "states" => Sym::State(d.states.len()),
+                        "inputs" => Sym::Input(d.inputs.len()),
+                        "params" => Sym::Param(d.params.len(), n),
+                        _ => Sym::StageParam(d.stage_params.len(), n),
+                    };
+                    if !declare(&mut d, name, sym) {
+                        continue;
+                    }
+                    match kind.as_str() {
+                        "states" => d.states.push(text),
+                        "inputs" => d.inputs.push(text),
+                        "params" => {
+                            d.param_decls.push((text.clone(), d.params.len()));
+                            d.params.extend(flat(&text));
+                        }
+                        _ => {
+                            d.stage_param_decls
+                                .push((text.clone(), d.stage_params.len()));
+                            d.stage_params.extend(flat(&text));
+                        }
+                    }
+                }
+            }
+            Section::Obstacles(_, count, fields) => {
+                match int_literal(count) {
+                    Some(m) if m >= 1 => d.obstacles = m as usize,
+                    _ => cx.error(count, "the obstacle count must be an integer literal >= 1"),
+                }
+                for f in fields {
+                    let sym = Sym::Obstacle(d.obstacle_fields.len());
+                    if declare(&mut d, f, sym) {
+                        d.obstacle_fields.push(f.to_string());
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    d
+}
+
+fn dynamics(
+    cx: &Ctxt,
+    g: &mut Graph,
+    mut sc: Scope<'_>,
+    key: &Ident,
+    b: &Block,
+    decls: &Decls,
+) -> Option<Vec<Id>> {
+    let mut next: Vec<Option<Id>> = vec![None; decls.states.len()];
+    let mut assigned = vec![false; decls.states.len()];
+    let mut ok = true;
+    let tail = b.tail.clone().map(Stmt::Expr);
+    for st in b.stmts.iter().chain(tail.iter()) {
+        match st {
+            Stmt::Let(name, e) => {
+                let v = sc.lower(cx, g, e);
+                sc.bind(cx, name, v);
+            }
+            Stmt::Expr(Expr::Assign(a)) => {
+                let value = sc.lower(cx, g, &a.right);
+                let target = match &*a.left {
+                    Expr::Path(p) => p.path.get_ident(),
+                    _ => None,
+                };
+                let Some(target) = target else {
+                    cx.error(&a.left, "expected a state name");
+                    ok = false;
+                    continue;
+                };
+                match decls.syms.get(&target.to_string()) {
+                    Some(Sym::State(i)) => {
+                        if assigned[*i] {
+                            cx.error(target, format!("duplicate dynamics for state `{target}`"));
+                        }
+                        assigned[*i] = true;
+                        next[*i] = value;
+                    }
+                    Some(_) => cx.error(
+                        target,
+                        format!("`{target}` is not a state; `dynamics` assigns states only"),
+                    ),
+                    None => cx.error(target, format!("unknown name `{target}`")),
+                }
+            }
+            Stmt::Expr(e) => cx.error(
+                e,
+                "expected `state = expression;` or `let name = expression;`",
+            ),
+        }
+    }
+    for (i, s) in decls.states.iter().enumerate() {
+        if !assigned[i] {
+            cx.error(key, format!("missing dynamics for state `{s}`"));
+            ok = false;
+        }
+    }
+    let out: Option<Vec<Id>> = next.into_iter().collect();
+    if ok {
+        out
+    } else {
+        None
+    }
+}
+
+/// A block of `let`s ending in one expression (costs and barriers).
+fn cost(cx: &Ctxt, g: &mut Graph, mut sc: Scope<'_>, key: &Ident, b: &Block) -> Option<Id> {
+    for st in &b.stmts {
+        match st {
+            Stmt::Let(name, e) => {
+                let v = sc.lower(cx, g, e);
+                sc.bind(cx, name, v);
+            }
+            Stmt::Expr(e) => cx.error(
+                e,
+                "only `let` statements may come before the final expression",
+            ),
+        }
+    }
+    match &b.tail {
+        Some(e) => sc.lower(cx, g, e),
+        None => cx.none(key, "expected a final expression (without `;`)"),
+    }
+}
+
+fn path_rows(cx: &Ctxt, g: &mut Graph, sc: &mut Scope<'_>, b: &Block) -> Vec<Id> {
+    let mut rows = Vec::new();
+    let tail = b.tail.clone().map(Stmt::Expr);
+    for st in b.stmts.iter().chain(tail.iter()) {
+        match st {
+            Stmt::Let(name, e) => {
+                let v = sc.lower(cx, g, e);
+                sc.bind(cx, name, v);
+            }
+            Stmt::Expr(Expr::Binary(bin)) if matches!(bin.op, BinOp::Ge(_) | BinOp::Le(_)) => {
+                let l = sc.lower(cx, g, &bin.left);
+                let r = sc.lower(cx, g, &bin.right);
+                if let (Some(l), Some(r)) = (l, r) {
+                    rows.push(match bin.op {
+                        BinOp::Ge(_) => g.sub(l, r),
+                        _ => g.sub(r, l),
+                    });
+                }
+            }
+            Stmt::Expr(e) => cx.error(e, "a path row must be `a >= b` or `a <= b`"),
+        }
+    }
+    rows
+}

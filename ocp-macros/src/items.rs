@@ -1,0 +1,234 @@
+//! Checks of the non-expression items: scalars in bounds and safety lines, bounds, safety lines.
+
+use crate::check::BoundSpec;
+use crate::ctxt::Ctxt;
+use crate::lower::{number, Sym, Symbols};
+use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
+
+/// A constant or `scale * p[index]` (mirrors `ocp_runtime::Scalar`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scalar {
+    /// A literal.
+    Const(f64),
+    /// `scale * p[index]`.
+    Param(usize, f64),
+}
+
+/// Safety constraint kinds (mirrors `ocp_runtime::SafetyKind`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SafetyKind {
+    /// `h >= 0`.
+    Distance,
+    /// Hard discrete CBF.
+    Dcbf(Scalar),
+    /// Soft discrete CBF: rate, penalty, `true` for the squared l2 norm.
+    SoftDcbf(Scalar, Scalar, bool),
+    /// Generalised CBF: rate and degree.
+    Gcbf(Scalar, usize),
+}
+
+/// One checked safety line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetySpec {
+    /// Barrier index.
+    pub barrier: usize,
+    /// Constraint kind.
+    pub kind: SafetyKind,
+}
+
+const SCALAR_FORMS: &str =
+    "expected a number literal, a scalar parameter, `-parameter` or `literal * parameter`";
+
+fn param_index(syms: &Symbols, e: &Expr) -> Option<usize> {
+    match e {
+        Expr::Path(p) => match syms.get(&p.path.get_ident()?.to_string())? {
+            Sym::Param(i, None) => Some(*i),
+            _ => None,
+        },
+        Expr::Index(ix) => {
+            let Expr::Path(p) = &*ix.expr else {
+                return None;
+            };
+            let Sym::Param(base, Some(n)) = syms.get(&p.path.get_ident()?.to_string())? else {
+                return None;
+            };
+            let Expr::Lit(syn::ExprLit {
+                lit: Lit::Int(k), ..
+            }) = &*ix.index
+            else {
+                return None;
+            };
+            let k: usize = k.base10_parse().ok()?;
+            (k < *n).then_some(base + k)
+        }
+        _ => None,
+    }
+}
+
+fn scalar_form(syms: &Symbols, e: &Expr) -> Option<Scalar> {
+    match e {
+        Expr::Lit(l) => number(&l.lit).filter(|v| v.is_finite()).map(Scalar::Const),
+        Expr::Paren(p) => scalar_form(syms, &p.expr),
+        Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => match scalar_form(syms, &u.expr)? {
+            Scalar::Const(v) => Some(Scalar::Const(-v)),
+            Scalar::Param(i, s) => Some(Scalar::Param(i, -s)),
+        },
+        Expr::Binary(b) if matches!(b.op, BinOp::Mul(_)) => {
+            let Scalar::Const(c) = scalar_form(syms, &b.left)? else {
+                return None;
+            };
+            param_index(syms, &b.right).map(|i| Scalar::Param(i, c))
+        }
+        _ => param_index(syms, e).map(|i| Scalar::Param(i, 1.0)),
+    }
+}
+
+/// A bound or rate value.
+pub fn scalar(cx: &Ctxt, syms: &Symbols, e: &Expr) -> Option<Scalar> {
+    let s = scalar_form(syms, e);
+    if s.is_none() {
+        cx.error(e, SCALAR_FORMS);
+    }
+    s
+}
+
+/// One `name: lo..=hi` item; `true` for an input bound.
+pub fn bound(cx: &Ctxt, syms: &Symbols, name: &Ident, e: &Expr) -> Option<(bool, BoundSpec)> {
+    let target = match syms.get(&name.to_string()) {
+        Some(Sym::State(i)) => Some((false, *i)),
+        Some(Sym::Input(i)) => Some((true, *i)),
+        Some(_) => {
+            cx.error(
+                name,
+                format!("`{name}` is not a state or an input; only those can be bounded"),
+            );
+            None
+        }
+        None => {
+            cx.error(name, format!("unknown name `{name}`"));
+            None
+        }
+    };
+    let Expr::Range(r) = e else {
+        cx.error(e, "expected a range such as `lo..=hi`, `lo..` or `..=hi`");
+        return None;
+    };
+    if matches!(r.limits, RangeLimits::HalfOpen(_)) && r.end.is_some() {
+        cx.error(e, "use `..=` for an upper bound (bounds are inclusive)");
+        return None;
+    }
+    let lower = r.start.as_ref().map(|s| scalar(cx, syms, s));
+    let upper = r.end.as_ref().map(|s| scalar(cx, syms, s));
+    let (is_input, index) = target?;
+    Some((
+        is_input,
+        BoundSpec {
+            index,
+            lower: match lower {
+                Some(v) => Some(v?),
+                None => None,
+            },
+            upper: match upper {
+                Some(v) => Some(v?),
+                None => None,
+            },
+        },
+    ))
+}
+
+/// One safety line such as `soft_dcbf(h, gamma, alpha, norm = l2sq)`.
+pub fn safety(
+    cx: &Ctxt,
+    syms: &Symbols,
+    key: &Ident,
+    args: &[Expr],
+    barriers: &[&str],
+    degrees: &[usize],
+    horizon: usize,
+) -> Option<SafetySpec> {
+    let kind = key.to_string();
+    let (positional, named, usage) = match kind.as_str() {
+        "distance" => (1, None, "distance(barrier)"),
+        "dcbf" => (2, None, "dcbf(barrier, gamma)"),
+        "soft_dcbf" => (
+            3,
+            Some("norm"),
+            "soft_dcbf(barrier, gamma, alpha[, norm = l1 | l2sq])",
+        ),
+        _ => (2, Some("degree"), "gcbf(barrier, eta[, degree = d])"),
+    };
+    let whole = match args.last() {
+        Some(last) => quote::quote!(#key #last),
+        None => quote::quote!(#key),
+    };
+    let pos: Vec<&Expr> = args
+        .iter()
+        .filter(|a| !matches!(a, Expr::Assign(_)))
+        .collect();
+    let opts: Vec<&syn::ExprAssign> = args
+        .iter()
+        .filter_map(|a| match a {
+            Expr::Assign(x) => Some(x),
+            _ => None,
+        })
+        .collect();
+    if pos.len() != positional || opts.len() > usize::from(named.is_some()) {
+        cx.error(
+            whole,
+            format!("wrong number of arguments: expected `{usage}`"),
+        );
+        return None;
+    }
+    let barrier = match pos[0] {
+        Expr::Path(p) => p
+            .path
+            .get_ident()
+            .and_then(|id| barriers.iter().position(|b| id == b)),
+        _ => None,
+    };
+    let Some(barrier) = barrier else {
+        let e = pos[0];
+        cx.error(e, format!("unknown barrier `{}`", quote::quote!(#e)));
+        return None;
+    };
+    let rates: Vec<Option<Scalar>> = pos[1..].iter().map(|e| scalar(cx, syms, e)).collect();
+    let mut l2 = false;
+    let mut degree = degrees.get(barrier).copied().unwrap_or(1);
+    for o in &opts {
+        let key_ok = matches!(&*o.left, Expr::Path(p) if named.is_some_and(|n| p.path.is_ident(n)));
+        if !key_ok {
+            cx.error(&o.left, format!("unexpected option: expected `{usage}`"));
+            return None;
+        }
+        match (named, &*o.right) {
+            (Some("norm"), Expr::Path(p)) if p.path.is_ident("l1") => l2 = false,
+            (Some("norm"), Expr::Path(p)) if p.path.is_ident("l2sq") => l2 = true,
+            (Some("norm"), r) => {
+                cx.error(r, "expected `l1` or `l2sq`");
+                return None;
+            }
+            (_, r) => match crate::lower::int_literal(r) {
+                Some(d) if d >= 1 => degree = d as usize,
+                _ => {
+                    cx.error(r, "the degree must be an integer literal >= 1");
+                    return None;
+                }
+            },
+        }
+    }
+    if kind == "gcbf" && degree > horizon {
+        cx.error(
+            whole,
+            format!("relative degree {degree} exceeds the horizon {horizon}"),
+        );
+        return None;
+    }
+    let r: Vec<Scalar> = rates.into_iter().collect::<Option<_>>()?;
+    let kind = match kind.as_str() {
+        "distance" => SafetyKind::Distance,
+        "dcbf" => SafetyKind::Dcbf(r[0]),
+        "soft_dcbf" => SafetyKind::SoftDcbf(r[0], r[1], l2),
+        _ => SafetyKind::Gcbf(r[0], degree),
+    };
+    Some(SafetySpec { barrier, kind })
+}

@@ -1,0 +1,148 @@
+//! Running one episode: a controller drives the robot until the environment ends it.
+
+use crate::env::{Env, Outcome};
+use problems::controller::Controller;
+use serde::Serialize;
+
+/// How an episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EpisodeOutcome {
+    /// The robot reached its goal.
+    Success,
+    /// The robot hit a human.
+    Collision,
+    /// The time limit passed.
+    Timeout,
+}
+
+impl EpisodeOutcome {
+    /// Name as written in result files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EpisodeOutcome::Success => "success",
+            EpisodeOutcome::Collision => "collision",
+            EpisodeOutcome::Timeout => "timeout",
+        }
+    }
+}
+
+/// The state of every agent at one instant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Snapshot {
+    /// Simulated time (s).
+    pub time: f64,
+    /// Robot `[px, py, vx, vy, heading]`.
+    pub robot: [f64; 5],
+    /// Humans `[px, py, vx, vy]`.
+    pub humans: Vec<[f64; 4]>,
+}
+
+impl Snapshot {
+    /// The current state of `env`.
+    pub fn of(env: &Env) -> Snapshot {
+        let r = &env.robot;
+        Snapshot {
+            time: env.global_time,
+            robot: [
+                r.position[0],
+                r.position[1],
+                r.velocity[0],
+                r.velocity[1],
+                r.heading,
+            ],
+            humans: env
+                .humans
+                .iter()
+                .map(|h| [h.position[0], h.position[1], h.velocity[0], h.velocity[1]])
+                .collect(),
+        }
+    }
+}
+
+/// Everything measured in one episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeResult {
+    /// How it ended.
+    pub outcome: EpisodeOutcome,
+    /// Final `global_time` (s), including the last step.
+    pub global_time: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Steps flagged as dangerous (clearance below the discomfort distance).
+    pub danger_steps: usize,
+    /// Steps where the controller's solver failed.
+    pub failures: usize,
+    /// Solve times of the steps that reported one (ms).
+    pub solve_ms: Vec<f64>,
+    /// Smallest robot-human clearance seen (m; negative on collision).
+    pub min_dist: f64,
+    /// States from the start to the end, one per step plus the initial one, when recorded.
+    pub trajectory: Vec<Snapshot>,
+}
+
+impl EpisodeResult {
+    /// Mean solve time per control step (ms), 0 when none was reported.
+    pub fn solve_ms_mean(&self) -> f64 {
+        if self.solve_ms.is_empty() {
+            0.0
+        } else {
+            self.solve_ms.iter().sum::<f64>() / self.solve_ms.len() as f64
+        }
+    }
+
+    /// Largest solve time (ms), 0 when none was reported.
+    pub fn solve_ms_max(&self) -> f64 {
+        self.solve_ms.iter().copied().fold(0.0, f64::max)
+    }
+}
+
+/// Runs `controller` in `env` until the episode ends; calls `reset()` first. Records the
+/// trajectory when `record` is set.
+pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool) -> EpisodeResult {
+    controller.reset();
+    let mut result = EpisodeResult {
+        outcome: EpisodeOutcome::Timeout,
+        global_time: 0.0,
+        steps: 0,
+        danger_steps: 0,
+        failures: 0,
+        solve_ms: Vec::new(),
+        min_dist: f64::INFINITY,
+        trajectory: Vec::new(),
+    };
+    if record {
+        result.trajectory.push(Snapshot::of(env));
+    }
+    loop {
+        let humans = env.human_observations();
+        let decision = controller.act(&env.observation(&humans));
+        if decision.solver_failed {
+            result.failures += 1;
+        }
+        if let Some(t) = decision.solve_time {
+            result.solve_ms.push(t.as_secs_f64() * 1e3);
+        }
+        let info = env.step(&decision.action);
+        result.min_dist = result.min_dist.min(info.min_clearance);
+        if record {
+            result.trajectory.push(Snapshot::of(env));
+        }
+        let end = match info.outcome {
+            Outcome::Nothing => None,
+            Outcome::Danger => {
+                result.danger_steps += 1;
+                None
+            }
+            Outcome::Timeout => Some(EpisodeOutcome::Timeout),
+            Outcome::Collision => Some(EpisodeOutcome::Collision),
+            Outcome::ReachGoal => Some(EpisodeOutcome::Success),
+        };
+        if let Some(outcome) = end {
+            result.outcome = outcome;
+            result.global_time = env.global_time;
+            result.steps = env.steps;
+            return result;
+        }
+    }
+}

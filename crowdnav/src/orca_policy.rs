@@ -1,0 +1,62 @@
+//! The ORCA robot policy of CrowdNav: the robot runs the same ORCA query as a human, with no
+//! safety space, its own preferred speed as maximum speed, and every human as a neighbour.
+
+use crate::geometry::norm;
+use crate::orca::{self, vec2::V2};
+use problems::controller::{Action, Controller, Decision, Observation};
+
+/// CrowdNav's ORCA robot policy.
+#[derive(Clone, Debug, Default)]
+pub struct OrcaPolicy {
+    /// Extra radius added to every agent in the query (CrowdNav's `safety_space`, 0).
+    pub safety_space: f64,
+}
+
+impl OrcaPolicy {
+    /// The policy with CrowdNav's settings.
+    pub fn new() -> Self {
+        OrcaPolicy { safety_space: 0.0 }
+    }
+}
+
+impl Controller for OrcaPolicy {
+    fn name(&self) -> &str {
+        "ORCA"
+    }
+
+    fn reset(&mut self) {}
+
+    fn act(&mut self, obs: &Observation<'_>) -> Decision {
+        let r = &obs.robot;
+        let pad = 0.01 + self.safety_space;
+        let (dx, dy) = (obs.goal[0] - r.position[0], obs.goal[1] - r.position[1]);
+        let speed = norm(dx, dy);
+        let pref = if speed > 1.0 {
+            [dx / speed, dy / speed]
+        } else {
+            [dx, dy]
+        };
+        let agent = orca::Agent {
+            position: V2::from_f64(r.position),
+            velocity: V2::from_f64(r.velocity),
+            radius: (r.radius + pad) as f32,
+            max_speed: r.v_pref as f32,
+            pref_velocity: V2::from_f64(pref),
+        };
+        let others: Vec<orca::Neighbor> = obs
+            .humans
+            .iter()
+            .map(|h| orca::Neighbor {
+                position: V2::from_f64(h.position),
+                velocity: V2::from_f64(h.velocity),
+                radius: (h.radius + pad) as f32,
+            })
+            .collect();
+        let v = orca::new_velocity(&agent, &others, &orca::Params::crowdnav(obs.time_step));
+        Decision {
+            action: Action::Velocity(v.to_f64()),
+            solver_failed: false,
+            solve_time: None,
+        }
+    }
+}

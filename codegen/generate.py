@@ -44,6 +44,7 @@ IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
+    "record_time": True,
 }
 
 CFLAGS = ["-O2", "-std=c99"]
@@ -471,7 +472,7 @@ def build_fixture(spec):
     solver = Solver(spec)
     insts = []
     if spec.hard:
-        plan = ["open"] * 90 + ["near"] * 80 + ["collision"] * 50
+        plan = ["open"] * 100 + ["near"] * 90 + ["collision"] * 25
     else:
         plan = ["open"] * 100 + ["near"] * 90 + ["collision"] * 30
     order = sampler.rng.permutation(len(plan))
@@ -493,6 +494,12 @@ def build_fixture(spec):
         while (sum(r["status"] == INFEASIBLE for r in insts) < 0.12 * len(insts)
                and extra < 200):
             insts.append(run_instance(solver, sampler.sample("collision")))
+            extra += 1
+        # the hard D-CBF is often infeasible: top up with open / near states until at least
+        # 150 instances are solved, so the KKT fixtures stay rich
+        extra = 0
+        while sum(r["success"] for r in insts) < 150 and extra < 200:
+            insts.append(run_instance(solver, sampler.sample("open" if extra % 2 else "near")))
             extra += 1
     for i, r in enumerate(insts):
         r["id"] = i

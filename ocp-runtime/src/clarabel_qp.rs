@@ -1,0 +1,162 @@
+//! The Clarabel QP backend: one persistent `DefaultSolver` per QP structure.
+//!
+//! The solver is created at the first solve, from that solve's data (so that Clarabel's
+//! equilibration is computed from representative values), and from then on only updated in
+//! place with `update_P/q/A/b`, which keeps the symbolic factorisation. Presolve is off (it
+//! would forbid updates) and Clarabel's own output is silenced.
+
+use crate::qp::{QpBackend, QpStatus, QpStructure};
+use crate::settings::SqpSettings;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// Clarabel behind [`QpBackend`].
+pub struct ClarabelQp {
+    structure: QpStructure,
+    settings: Option<DefaultSettings<f64>>,
+    solver: Option<DefaultSolver<f64>>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    /// Owned copies of the data (Clarabel's update methods take sized containers).
+    buf: [Vec<f64>; 4],
+    iterations: usize,
+}
+
+impl ClarabelQp {
+    fn settings_from(s: &SqpSettings) -> Option<DefaultSettings<f64>> {
+        DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .max_iter(s.qp_max_iter)
+            .tol_gap_abs(s.qp_tol)
+            .tol_gap_rel(s.qp_tol)
+            .tol_feas(s.qp_tol)
+            .equilibrate_enable(s.qp_equilibrate)
+            .iterative_refinement_enable(s.qp_iterative_refinement)
+            .build()
+            .ok()
+    }
+
+    fn setup(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> bool {
+        let st = &self.structure;
+        let Some(settings) = self.settings.clone() else {
+            return false;
+        };
+        let pm = CscMatrix::new(
+            st.n,
+            st.n,
+            st.p_colptr.clone(),
+            st.p_rowval.clone(),
+            p.to_vec(),
+        );
+        let am = CscMatrix::new(
+            st.m,
+            st.n,
+            st.a_colptr.clone(),
+            st.a_rowval.clone(),
+            a.to_vec(),
+        );
+        let mut cones = Vec::new();
+        if st.n_zero > 0 {
+            cones.push(SupportedConeT::ZeroConeT(st.n_zero));
+        }
+        if st.n_nonneg > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(st.n_nonneg));
+        }
+        match DefaultSolver::new(&pm, q, &am, b, &cones, settings) {
+            Ok(s) => {
+                self.solver = Some(s);
+                true
+            }
+            Err(_) => false,
+        }
+    }
+}
+
+impl QpBackend for ClarabelQp {
+    fn create(structure: QpStructure, settings: &SqpSettings) -> Self {
+        let (n, m) = (structure.n, structure.m);
+        ClarabelQp {
+            settings: Self::settings_from(settings),
+            solver: None,
+            buf: [
+                vec![0.0; structure.p_rowval.len()],
+                vec![0.0; n],
+                vec![0.0; structure.a_rowval.len()],
+                vec![0.0; m],
+            ],
+            x: vec![0.0; n],
+            y: vec![0.0; m],
+            iterations: 0,
+            structure,
+        }
+    }
+
+    fn solve(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> QpStatus {
+        self.iterations = 0;
+        match self.solver.as_mut() {
+            Some(s) => {
+                let [bp, bq, ba, bb] = &mut self.buf;
+                if bp.len() != p.len()
+                    || bq.len() != q.len()
+                    || ba.len() != a.len()
+                    || bb.len() != b.len()
+                {
+                    return QpStatus::Failed;
+                }
+                bp.copy_from_slice(p);
+                bq.copy_from_slice(q);
+                ba.copy_from_slice(a);
+                bb.copy_from_slice(b);
+                let ok = s.update_P(bp).is_ok()
+                    && s.update_q(bq).is_ok()
+                    && s.update_A(ba).is_ok()
+                    && s.update_b(bb).is_ok();
+                if !ok {
+                    return QpStatus::Failed;
+                }
+            }
+            None => {
+                if !self.setup(p, q, a, b) {
+                    return QpStatus::Failed;
+                }
+            }
+        }
+        let Some(s) = self.solver.as_mut() else {
+            return QpStatus::Failed;
+        };
+        s.solve();
+        let sol = &s.solution;
+        self.iterations = sol.iterations as usize;
+        match sol.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let finite = sol.x.iter().chain(&sol.z).all(|v| v.is_finite());
+                if !finite {
+                    return QpStatus::Failed;
+                }
+                self.x.copy_from_slice(&sol.x);
+                self.y.copy_from_slice(&sol.z);
+                QpStatus::Solved
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                QpStatus::Infeasible
+            }
+            _ => QpStatus::Failed,
+        }
+    }
+
+    fn primal(&self) -> &[f64] {
+        &self.x
+    }
+
+    fn dual(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn iterations(&self) -> usize {
+        self.iterations
+    }
+}

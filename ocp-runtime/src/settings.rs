@@ -1,0 +1,239 @@
+//! Solver settings, built and validated through [`SqpSettingsBuilder`].
+
+use std::time::Duration;
+use thiserror::Error;
+
+/// How the Hessian of the QP subproblem is formed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum HessianMode {
+    /// Exact Hessian of the Lagrangian, made positive semidefinite block by block
+    /// (eigenvalues clipped from below at [`SqpSettings::min_eigenvalue`]).
+    #[default]
+    Exact,
+    /// Hessian of the objective only (constraint curvature dropped): the Gauss–Newton
+    /// Hessian for least-squares costs. Also convexified block by block.
+    GaussNewton,
+}
+
+/// Which iteration scheme [`crate::SqpSolver::solve`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SqpMode {
+    /// Full SQP: iterate with a line search until the KKT tolerances are met.
+    #[default]
+    Full,
+    /// Real-time iteration: one QP and one full step per call.
+    Rti,
+}
+
+/// A setting with an invalid value.
+#[derive(Clone, Copy, Debug, PartialEq, Error)]
+#[error("invalid setting `{field}`: {reason}")]
+pub struct SettingsError {
+    /// Name of the builder method whose value was rejected.
+    pub field: &'static str,
+    /// Why it was rejected.
+    pub reason: &'static str,
+}
+
+/// Settings of the SQP solver and of its QP subproblem solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SqpSettings {
+    /// Maximum number of SQP iterations (QP solves) per call.
+    pub max_iter: usize,
+    /// Wall-time limit per call, if any.
+    pub max_time: Option<Duration>,
+    /// Tolerance on the stationarity residual `||grad L||_inf / max(1, ||grad f||_inf)`.
+    pub tol_stationarity: f64,
+    /// Tolerance on the largest constraint violation (absolute, infinity norm).
+    pub tol_feasibility: f64,
+    /// Tolerance on the largest complementarity product `|lambda_i * c_i|`.
+    pub tol_complementarity: f64,
+    /// Hessian approximation.
+    pub hessian: HessianMode,
+    /// Full SQP or real-time iteration.
+    pub mode: SqpMode,
+    /// Lower clip of the eigenvalues of each Hessian block.
+    pub min_eigenvalue: f64,
+    /// Initial weight of the l1 exact-penalty merit function.
+    pub penalty_init: f64,
+    /// The penalty is kept at least `penalty_margin * max |lambda|`.
+    pub penalty_margin: f64,
+    /// Armijo sufficient-decrease constant.
+    pub armijo: f64,
+    /// Step-length reduction factor of the backtracking line search.
+    pub backtrack: f64,
+    /// Smallest step length tried before the line search gives up.
+    pub min_step: f64,
+    /// Initial weight of the elastic variables when a QP is infeasible.
+    pub elastic_penalty: f64,
+    /// Largest weight of the elastic variables.
+    pub elastic_penalty_max: f64,
+    /// Maximum interior-point iterations of one QP.
+    pub qp_max_iter: u32,
+    /// Absolute and relative gap and feasibility tolerance of the QP solver.
+    pub qp_tol: f64,
+    /// Equilibrate the QP data (scaling frozen at the first QP of a problem).
+    pub qp_equilibrate: bool,
+    /// Iterative refinement of the QP solver's linear systems.
+    pub qp_iterative_refinement: bool,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        SqpSettings {
+            max_iter: 50,
+            max_time: None,
+            tol_stationarity: 1e-6,
+            tol_feasibility: 1e-6,
+            tol_complementarity: 1e-6,
+            hessian: HessianMode::Exact,
+            mode: SqpMode::Full,
+            min_eigenvalue: 1e-8,
+            penalty_init: 10.0,
+            penalty_margin: 1.1,
+            armijo: 1e-4,
+            backtrack: 0.5,
+            min_step: 1e-6,
+            elastic_penalty: 1e3,
+            elastic_penalty_max: 1e8,
+            qp_max_iter: 100,
+            qp_tol: 1e-9,
+            qp_equilibrate: true,
+            qp_iterative_refinement: false,
+        }
+    }
+}
+
+impl SqpSettings {
+    /// A builder starting from the defaults.
+    pub fn builder() -> SqpSettingsBuilder {
+        SqpSettingsBuilder {
+            s: SqpSettings::default(),
+        }
+    }
+
+    /// Checks every value; the builder calls this.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let err = |field, reason| Err(SettingsError { field, reason });
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if self.max_iter == 0 {
+            return err("max_iter", "must be at least 1");
+        }
+        if let Some(t) = self.max_time {
+            if t.is_zero() {
+                return err("max_time", "must be positive");
+            }
+        }
+        for (field, v) in [
+            ("tol_stationarity", self.tol_stationarity),
+            ("tol_feasibility", self.tol_feasibility),
+            ("tol_complementarity", self.tol_complementarity),
+            ("penalty_init", self.penalty_init),
+            ("elastic_penalty", self.elastic_penalty),
+            ("qp_tol", self.qp_tol),
+        ] {
+            if !positive(v) {
+                return err(field, "must be finite and positive");
+            }
+        }
+        if !(self.min_eigenvalue.is_finite() && self.min_eigenvalue >= 0.0) {
+            return err("min_eigenvalue", "must be finite and non-negative");
+        }
+        if !(self.penalty_margin.is_finite() && self.penalty_margin >= 1.0) {
+            return err("penalty_margin", "must be finite and at least 1");
+        }
+        if !(self.armijo > 0.0 && self.armijo < 0.5) {
+            return err("armijo", "must lie in (0, 0.5)");
+        }
+        if !(self.backtrack > 0.0 && self.backtrack < 1.0) {
+            return err("backtrack", "must lie in (0, 1)");
+        }
+        if !(self.min_step > 0.0 && self.min_step < 1.0) {
+            return err("min_step", "must lie in (0, 1)");
+        }
+        if !(self.elastic_penalty_max.is_finite()
+            && self.elastic_penalty_max >= self.elastic_penalty)
+        {
+            return err(
+                "elastic_penalty_max",
+                "must be finite and >= elastic_penalty",
+            );
+        }
+        if self.qp_max_iter == 0 {
+            return err("qp_max_iter", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// Builder of [`SqpSettings`]; [`build`](SqpSettingsBuilder::build) validates.
+#[derive(Clone, Debug)]
+pub struct SqpSettingsBuilder {
+    s: SqpSettings,
+}
+
+macro_rules! setter {
+    ($(#[$doc:meta] $name:ident: $ty:ty),* $(,)?) => {
+        $(#[$doc] pub fn $name(mut self, v: $ty) -> Self { self.s.$name = v; self })*
+    };
+}
+
+impl SqpSettingsBuilder {
+    setter! {
+        /// See [`SqpSettings::max_iter`].
+        max_iter: usize,
+        /// See [`SqpSettings::tol_stationarity`].
+        tol_stationarity: f64,
+        /// See [`SqpSettings::tol_feasibility`].
+        tol_feasibility: f64,
+        /// See [`SqpSettings::tol_complementarity`].
+        tol_complementarity: f64,
+        /// See [`SqpSettings::hessian`].
+        hessian: HessianMode,
+        /// See [`SqpSettings::mode`].
+        mode: SqpMode,
+        /// See [`SqpSettings::min_eigenvalue`].
+        min_eigenvalue: f64,
+        /// See [`SqpSettings::penalty_init`].
+        penalty_init: f64,
+        /// See [`SqpSettings::penalty_margin`].
+        penalty_margin: f64,
+        /// See [`SqpSettings::armijo`].
+        armijo: f64,
+        /// See [`SqpSettings::backtrack`].
+        backtrack: f64,
+        /// See [`SqpSettings::min_step`].
+        min_step: f64,
+        /// See [`SqpSettings::elastic_penalty`].
+        elastic_penalty: f64,
+        /// See [`SqpSettings::elastic_penalty_max`].
+        elastic_penalty_max: f64,
+        /// See [`SqpSettings::qp_max_iter`].
+        qp_max_iter: u32,
+        /// See [`SqpSettings::qp_tol`].
+        qp_tol: f64,
+        /// See [`SqpSettings::qp_equilibrate`].
+        qp_equilibrate: bool,
+        /// See [`SqpSettings::qp_iterative_refinement`].
+        qp_iterative_refinement: bool,
+    }
+
+    /// See [`SqpSettings::max_time`].
+    pub fn max_time(mut self, v: Duration) -> Self {
+        self.s.max_time = Some(v);
+        self
+    }
+
+    /// Sets all three KKT tolerances at once.
+    pub fn tol(self, v: f64) -> Self {
+        self.tol_stationarity(v)
+            .tol_feasibility(v)
+            .tol_complementarity(v)
+    }
+
+    /// Validates and returns the settings.
+    pub fn build(self) -> Result<SqpSettings, SettingsError> {
+        self.s.validate()?;
+        Ok(self.s)
+    }
+}

@@ -1,0 +1,536 @@
+//! SQP over a sparse [`Nlp`] with a pluggable [`QpBackend`].
+//!
+//! Each iteration linearises the constraints, forms the exact Lagrangian Hessian (or the
+//! objective's only, [`HessianMode::GaussNewton`]) and convexifies it block by block
+//! ([`crate::convexify`]), solves the QP for a step `d` and multipliers, and takes a
+//! backtracking step on the l1 exact-penalty merit `phi = f + nu * theta`, where `theta` is the
+//! l1 norm of the constraint violation. The step is accepted when
+//! `phi(z + a d) <= phi(z) + armijo * a * D`, `D = g'd + nu (theta_lin - theta)` the directional
+//! derivative (`theta_lin = 0` unless the QP was relaxed). The penalty is raised to
+//! `penalty_margin * max |lambda_qp|` whenever that is larger.
+//!
+//! If a QP is infeasible (or the QP solver fails), the elastic QP of [`crate::qp`] is solved
+//! instead; its weight grows tenfold per elastic iteration. When an elastic QP predicts no
+//! further decrease of the violation although the violation exceeds the feasibility
+//! tolerance, the iterate is a stationary point of the violation: the solve ends with
+//! [`SolveStatus::Infeasible`].
+//!
+//! Iterates stay inside the variable bounds (the start is projected onto them and every step
+//! is a convex combination), so bounds never enter the merit function.
+
+use crate::clarabel_qp::ClarabelQp;
+use crate::convexify::Convexifier;
+use crate::nlp::{Nlp, NlpShape};
+use crate::qp::{QpAssembly, QpBackend, QpStatus};
+use crate::settings::{HessianMode, SqpMode, SqpSettings};
+use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
+use std::time::Instant;
+use thiserror::Error;
+
+/// The NLP's structure is inconsistent; the message says how.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
+#[error("invalid NLP structure: {0}")]
+pub struct ShapeError(pub &'static str);
+
+/// An SQP solver owning its NLP and all work buffers.
+pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
+    nlp: P,
+    settings: SqpSettings,
+    shape: NlpShape,
+    conv: Convexifier,
+    asm: QpAssembly,
+    qp: B,
+    qp_el: B,
+    z: Vec<f64>,
+    zt: Vec<f64>,
+    g: Vec<f64>,
+    c: Vec<f64>,
+    ct: Vec<f64>,
+    jac: Vec<f64>,
+    hess: Vec<f64>,
+    pv: Vec<f64>,
+    lo: Vec<f64>,
+    up: Vec<f64>,
+    lam: Vec<f64>,
+    mul: Vec<f64>,
+    muu: Vec<f64>,
+    lq: Vec<f64>,
+    d: Vec<f64>,
+    zeros: Vec<f64>,
+    r: Vec<f64>,
+    f: f64,
+    warm: bool,
+}
+
+impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
+    /// Validates the NLP's structure and allocates every buffer.
+    pub fn new(nlp: P, settings: SqpSettings) -> Result<Self, ShapeError> {
+        let shape = nlp.shape().clone();
+        shape.validate().map_err(ShapeError)?;
+        let conv = Convexifier::new(&shape);
+        let (pc, pr) = conv.upper_pattern(0);
+        let (asm, s, s_el) = QpAssembly::new(&shape, &pc, &pr);
+        let (n, m) = (shape.n, shape.m());
+        let (nl, nu) = (shape.lower_bounded.len(), shape.upper_bounded.len());
+        Ok(SqpSolver {
+            qp: B::create(s, &settings),
+            qp_el: B::create(s_el, &settings),
+            conv,
+            asm,
+            z: vec![0.0; n],
+            zt: vec![0.0; n],
+            g: vec![0.0; n],
+            c: vec![0.0; m],
+            ct: vec![0.0; m],
+            jac: vec![0.0; shape.jacobian.nnz()],
+            hess: vec![0.0; shape.hessian.nnz()],
+            pv: vec![0.0; pr.len()],
+            lo: vec![0.0; nl],
+            up: vec![0.0; nu],
+            lam: vec![0.0; m],
+            mul: vec![0.0; nl],
+            muu: vec![0.0; nu],
+            lq: vec![0.0; m + nl + nu],
+            d: vec![0.0; n],
+            zeros: vec![0.0; m],
+            r: vec![0.0; n],
+            f: f64::INFINITY,
+            warm: false,
+            shape,
+            nlp,
+            settings,
+        })
+    }
+
+    /// The NLP.
+    pub fn nlp(&self) -> &P {
+        &self.nlp
+    }
+    /// The NLP, mutably (to change its parameters).
+    pub fn nlp_mut(&mut self) -> &mut P {
+        &mut self.nlp
+    }
+    /// The settings in use.
+    pub fn settings(&self) -> &SqpSettings {
+        &self.settings
+    }
+    /// The NLP's structure.
+    pub fn shape(&self) -> &NlpShape {
+        &self.shape
+    }
+    /// Current primal iterate (the solution after a successful solve).
+    pub fn primal(&self) -> &[f64] {
+        &self.z
+    }
+    /// Constraint multipliers `lambda` (`[equalities; inequalities]`, sign of [`crate::nlp`]).
+    pub fn multipliers(&self) -> &[f64] {
+        &self.lam
+    }
+    /// Multipliers of the lower bounds, in the order of `shape().lower_bounded`.
+    pub fn lower_bound_multipliers(&self) -> &[f64] {
+        &self.mul
+    }
+    /// Multipliers of the upper bounds, in the order of `shape().upper_bounded`.
+    pub fn upper_bound_multipliers(&self) -> &[f64] {
+        &self.muu
+    }
+    /// Forgets the iterate: the next solve starts from the NLP's initial guess.
+    pub fn reset_warm_start(&mut self) {
+        self.warm = false;
+    }
+    /// Sets the starting point and multipliers of the next solve (lengths must match; a
+    /// mismatch is reported and nothing is changed).
+    pub fn set_warm_start(&mut self, z: &[f64], lambda: Option<&[f64]>) -> Result<(), InputError> {
+        let chk = |what, v: &[f64], len| -> Result<(), InputError> {
+            if v.len() != len {
+                return Err(InputError::WrongLength {
+                    what,
+                    expected: len,
+                    got: v.len(),
+                });
+            }
+            match v.iter().position(|x| !x.is_finite()) {
+                Some(index) => Err(InputError::NonFinite { what, index }),
+                None => Ok(()),
+            }
+        };
+        chk("primal", z, self.z.len())?;
+        if let Some(l) = lambda {
+            chk("multipliers", l, self.lam.len())?;
+            self.lam.copy_from_slice(l);
+        } else {
+            self.lam.fill(0.0);
+            self.mul.fill(0.0);
+            self.muu.fill(0.0);
+        }
+        self.z.copy_from_slice(z);
+        self.warm = true;
+        Ok(())
+    }
+
+    /// Primal and all multipliers (constraints, lower, upper bounds), mutably, for shifting.
+    pub(crate) fn iterate_mut(&mut self) -> (&mut [f64], &mut [f64], &mut [f64], &mut [f64]) {
+        (&mut self.z, &mut self.lam, &mut self.mul, &mut self.muu)
+    }
+    /// True when the next solve starts from the stored iterate.
+    pub fn is_warm(&self) -> bool {
+        self.warm
+    }
+
+    /// Runs SQP (or one real-time iteration) from the stored iterate, or from the initial guess
+    /// after construction or [`reset_warm_start`](Self::reset_warm_start).
+    pub fn solve(&mut self) -> SolveResult {
+        let t0 = Instant::now();
+        let mut res = self.solve_inner(t0);
+        res.solve_time = t0.elapsed();
+        if !res.objective.is_finite() {
+            res.objective = f64::INFINITY;
+        }
+        res
+    }
+
+    fn solve_inner(&mut self, t0: Instant) -> SolveResult {
+        let st = self.settings;
+        let mut res = SolveResult {
+            status: SolveStatus::MaxIterations,
+            input_error: None,
+            sqp_iterations: 0,
+            qp_iterations: 0,
+            elastic_iterations: 0,
+            objective: f64::INFINITY,
+            kkt: KktResiduals::unknown(),
+            solve_time: Default::default(),
+        };
+        self.nlp.bounds(&mut self.lo, &mut self.up);
+        if let Some(e) = self.check_bounds() {
+            return SolveResult::invalid(e);
+        }
+        if !self.warm {
+            self.nlp.initial_guess(&mut self.z);
+            self.lam.fill(0.0);
+            self.mul.fill(0.0);
+            self.muu.fill(0.0);
+        }
+        self.project();
+        // From here on the stored iterate is meaningful even if the solve fails.
+        self.warm = true;
+        if !self.eval_first_order() {
+            res.status = SolveStatus::NumericalError;
+            return res;
+        }
+        res.objective = self.f;
+        let mut nu = st.penalty_init;
+        let mut w_el = st.elastic_penalty;
+        let (n, m) = (self.shape.n, self.shape.m());
+        let (nl, nu_b) = (self.lo.len(), self.up.len());
+        loop {
+            let kkt = self.residuals(false);
+            res.kkt = kkt;
+            if self.converged(&kkt) && st.mode == SqpMode::Full {
+                res.status = SolveStatus::Solved;
+                return res;
+            }
+            if res.sqp_iterations >= st.max_iter {
+                res.status = SolveStatus::MaxIterations;
+                return res;
+            }
+            if let Some(t) = st.max_time {
+                if t0.elapsed() >= t {
+                    res.status = SolveStatus::TimeLimit;
+                    return res;
+                }
+            }
+            // Hessian and convexification.
+            let lam: &[f64] = match st.hessian {
+                HessianMode::Exact => &self.lam,
+                HessianMode::GaussNewton => &self.zeros,
+            };
+            self.nlp.hessian(&self.z, 1.0, lam, &mut self.hess);
+            if !all_finite(&self.hess) {
+                res.status = SolveStatus::NumericalError;
+                return res;
+            }
+            self.conv
+                .convexify(&self.hess, st.min_eigenvalue, &mut self.pv);
+            // QP, elastic if needed.
+            self.asm
+                .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
+            let status = self.qp.solve(&self.pv, &self.g, &self.asm.a, &self.asm.b);
+            res.qp_iterations += self.qp.iterations();
+            res.sqp_iterations += 1;
+            let mut theta_lin = 0.0;
+            let elastic = status != QpStatus::Solved;
+            if !elastic {
+                self.d.copy_from_slice(self.qp.primal());
+                self.lq.copy_from_slice(self.qp.dual());
+            } else {
+                self.asm.fill_elastic(
+                    &self.z, &self.g, &self.c, &self.jac, &self.lo, &self.up, w_el,
+                );
+                let s2 = self
+                    .qp_el
+                    .solve(&self.pv, &self.asm.q_el, &self.asm.a_el, &self.asm.b_el);
+                res.qp_iterations += self.qp_el.iterations();
+                res.elastic_iterations += 1;
+                if s2 != QpStatus::Solved {
+                    res.status = SolveStatus::NumericalError;
+                    return res;
+                }
+                self.d.copy_from_slice(&self.qp_el.primal()[..n]);
+                self.lq.copy_from_slice(&self.qp_el.dual()[..m + nl + nu_b]);
+                theta_lin = self.asm.elastic_violation(self.qp_el.primal());
+            }
+            // Convergence with the QP multipliers at the current point.
+            let kkt_qp = self.residuals_with_qp();
+            if self.converged(&kkt_qp) && st.mode == SqpMode::Full {
+                self.take_qp_multipliers(1.0);
+                res.kkt = kkt_qp;
+                res.status = SolveStatus::Solved;
+                return res;
+            }
+            let theta = l1_violation(&self.c, self.shape.m_eq);
+            if elastic {
+                let theta_inf = inf_violation(&self.c, self.shape.m_eq);
+                if theta_inf > st.tol_feasibility && theta - theta_lin <= 1e-6 * theta.max(1.0) {
+                    // The point minimises the linearised violation: accept the elastic
+                    // multipliers and report infeasibility.
+                    self.take_qp_multipliers(1.0);
+                    res.kkt = self.residuals(false);
+                    res.status = SolveStatus::Infeasible;
+                    return res;
+                }
+                nu = nu.max(w_el);
+                w_el = (w_el * 10.0).min(st.elastic_penalty_max);
+            }
+            let lmax = self.lq[..m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            nu = nu.max(st.penalty_margin * lmax);
+            if st.mode == SqpMode::Rti {
+                self.zt.copy_from_slice(&self.z);
+                for (a, b) in self.zt.iter_mut().zip(&self.d) {
+                    *a += b;
+                }
+                self.f = self.nlp.objective(&self.zt);
+                std::mem::swap(&mut self.z, &mut self.zt);
+                self.take_qp_multipliers(1.0);
+                if !self.eval_first_order() {
+                    res.status = SolveStatus::NumericalError;
+                    return res;
+                }
+                res.objective = self.f;
+                res.kkt = self.residuals(false);
+                res.status = if elastic && theta_lin > st.tol_feasibility {
+                    SolveStatus::Infeasible
+                } else {
+                    SolveStatus::Solved
+                };
+                return res;
+            }
+            // Line search on the l1 merit.
+            let phi0 = self.f + nu * theta;
+            let gd: f64 = self.g.iter().zip(&self.d).map(|(a, b)| a * b).sum();
+            let dd = (gd + nu * (theta_lin - theta)).min(0.0);
+            let mut alpha = 1.0;
+            let accepted = loop {
+                for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(&self.d) {
+                    *t = z + alpha * d;
+                }
+                let ft = self.nlp.objective(&self.zt);
+                self.nlp.constraints(&self.zt, &mut self.ct);
+                if ft.is_finite() && all_finite(&self.ct) {
+                    let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
+                    let slack = 1e-14 * phi0.abs().max(1.0);
+                    if phit <= phi0 + st.armijo * alpha * dd + slack {
+                        self.f = ft;
+                        break true;
+                    }
+                }
+                alpha *= st.backtrack;
+                if alpha < st.min_step {
+                    break false;
+                }
+            };
+            if !accepted {
+                res.status = if elastic {
+                    SolveStatus::Infeasible
+                } else {
+                    SolveStatus::NumericalError
+                };
+                return res;
+            }
+            std::mem::swap(&mut self.z, &mut self.zt);
+            self.project();
+            self.take_qp_multipliers(alpha);
+            if !self.eval_first_order() {
+                res.status = SolveStatus::NumericalError;
+                return res;
+            }
+            res.objective = self.f;
+        }
+    }
+
+    /// Objective, gradient, constraints and Jacobian at `z`; false if anything is not finite.
+    fn eval_first_order(&mut self) -> bool {
+        self.f = self.nlp.objective(&self.z);
+        self.nlp.gradient(&self.z, &mut self.g);
+        self.nlp.constraints(&self.z, &mut self.c);
+        self.nlp.jacobian(&self.z, &mut self.jac);
+        self.f.is_finite() && all_finite(&self.g) && all_finite(&self.c) && all_finite(&self.jac)
+    }
+
+    fn check_bounds(&self) -> Option<InputError> {
+        let what = "bounds";
+        if let Some(k) = self.lo.iter().position(|v| !v.is_finite()) {
+            return Some(InputError::NonFinite {
+                what,
+                index: self.shape.lower_bounded[k],
+            });
+        }
+        if let Some(k) = self.up.iter().position(|v| !v.is_finite()) {
+            return Some(InputError::NonFinite {
+                what,
+                index: self.shape.upper_bounded[k],
+            });
+        }
+        let (lb, ub) = (&self.shape.lower_bounded, &self.shape.upper_bounded);
+        let mut j = 0;
+        for (k, &i) in lb.iter().enumerate() {
+            while j < ub.len() && ub[j] < i {
+                j += 1;
+            }
+            if j < ub.len() && ub[j] == i && self.lo[k] > self.up[j] {
+                return Some(InputError::CrossedBounds { what, index: i });
+            }
+        }
+        None
+    }
+
+    fn project(&mut self) {
+        for (&i, &l) in self.shape.lower_bounded.iter().zip(&self.lo) {
+            self.z[i] = self.z[i].max(l);
+        }
+        for (&i, &u) in self.shape.upper_bounded.iter().zip(&self.up) {
+            self.z[i] = self.z[i].min(u);
+        }
+    }
+
+    /// `lambda += alpha (lambda_qp - lambda)`, same for the bound multipliers.
+    fn take_qp_multipliers(&mut self, alpha: f64) {
+        let m = self.lam.len();
+        let nl = self.mul.len();
+        let blend = |a: &mut f64, b: f64| *a += alpha * (b - *a);
+        for (a, &b) in self.lam.iter_mut().zip(&self.lq[..m]) {
+            blend(a, b);
+        }
+        for (a, &b) in self.mul.iter_mut().zip(&self.lq[m..m + nl]) {
+            blend(a, b);
+        }
+        for (a, &b) in self.muu.iter_mut().zip(&self.lq[m + nl..]) {
+            blend(a, b);
+        }
+    }
+
+    fn converged(&self, k: &KktResiduals) -> bool {
+        let s = &self.settings;
+        k.stationarity <= s.tol_stationarity
+            && k.feasibility <= s.tol_feasibility
+            && k.complementarity <= s.tol_complementarity
+    }
+
+    /// KKT residuals at the stored point with the QP's multipliers.
+    fn residuals_with_qp(&mut self) -> KktResiduals {
+        let m = self.lam.len();
+        let nl = self.mul.len();
+        kkt_residuals(
+            &self.shape,
+            &self.z,
+            &self.g,
+            &self.c,
+            &self.jac,
+            &self.lo,
+            &self.up,
+            &self.lq[..m],
+            &self.lq[m..m + nl],
+            &self.lq[m + nl..],
+            &mut self.r,
+        )
+    }
+
+    /// KKT residuals at the stored point with the current multipliers.
+    fn residuals(&mut self, _unused: bool) -> KktResiduals {
+        kkt_residuals(
+            &self.shape,
+            &self.z,
+            &self.g,
+            &self.c,
+            &self.jac,
+            &self.lo,
+            &self.up,
+            &self.lam,
+            &self.mul,
+            &self.muu,
+            &mut self.r,
+        )
+    }
+}
+
+/// Scaled KKT residuals (see [`KktResiduals`]); `r` is a work buffer of length `n`.
+#[allow(clippy::too_many_arguments)]
+pub fn kkt_residuals(
+    shape: &NlpShape,
+    z: &[f64],
+    g: &[f64],
+    c: &[f64],
+    jac: &[f64],
+    lo: &[f64],
+    up: &[f64],
+    lam: &[f64],
+    mul: &[f64],
+    muu: &[f64],
+    r: &mut [f64],
+) -> KktResiduals {
+    r.copy_from_slice(g);
+    let jp = &shape.jacobian;
+    for ((&row, &col), &v) in jp.rows.iter().zip(&jp.cols).zip(jac) {
+        r[col] -= v * lam[row];
+    }
+    let mut comp = 0.0f64;
+    let mut feas = inf_violation(c, shape.m_eq);
+    for ((&i, &l), &mu) in shape.lower_bounded.iter().zip(lo).zip(mul) {
+        r[i] -= mu;
+        feas = feas.max(l - z[i]);
+        comp = comp.max((mu * (z[i] - l)).abs()).max(-mu);
+    }
+    for ((&i, &u), &mu) in shape.upper_bounded.iter().zip(up).zip(muu) {
+        r[i] += mu;
+        feas = feas.max(z[i] - u);
+        comp = comp.max((mu * (u - z[i])).abs()).max(-mu);
+    }
+    for (&ci, &li) in c[shape.m_eq..].iter().zip(&lam[shape.m_eq..]) {
+        comp = comp.max((ci * li).abs()).max(-li);
+    }
+    let gmax = g.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    let rmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let fix = |v: f64| if v.is_nan() { f64::INFINITY } else { v };
+    KktResiduals {
+        stationarity: fix(rmax / gmax),
+        feasibility: fix(feas),
+        complementarity: fix(comp),
+    }
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// l1 norm of the violation of `[c_E = 0; c_I >= 0]`.
+pub fn l1_violation(c: &[f64], m_eq: usize) -> f64 {
+    let (e, i) = c.split_at(m_eq);
+    e.iter().map(|v| v.abs()).sum::<f64>() + i.iter().map(|v| (-v).max(0.0)).sum::<f64>()
+}
+
+/// Largest violation of `[c_E = 0; c_I >= 0]`.
+pub fn inf_violation(c: &[f64], m_eq: usize) -> f64 {
+    let (e, i) = c.split_at(m_eq);
+    let a = e.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    i.iter().fold(a, |a, v| a.max(-v))
+}

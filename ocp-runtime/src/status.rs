@@ -1,0 +1,128 @@
+//! Outcome of a solve: status, residuals, counters, and input errors.
+
+use std::time::Duration;
+use thiserror::Error;
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SolveStatus {
+    /// The KKT residuals met every tolerance (in RTI mode: the one QP was solved).
+    Solved,
+    /// The iteration limit was reached before convergence.
+    MaxIterations,
+    /// The wall-time limit was reached before convergence.
+    TimeLimit,
+    /// The constraints cannot be satisfied: the iterates reached a point that locally minimises
+    /// the constraint violation while the violation exceeds the feasibility tolerance.
+    Infeasible,
+    /// A non-finite value appeared during evaluation, or the QP solver or line search failed.
+    NumericalError,
+    /// An input (initial state, parameters, obstacles, bounds) was invalid; nothing was solved.
+    InvalidInput,
+}
+
+impl SolveStatus {
+    /// True only for [`SolveStatus::Solved`]: the primal solution may be applied.
+    pub fn is_ok(&self) -> bool {
+        matches!(self, SolveStatus::Solved)
+    }
+}
+
+/// An invalid input, naming the offending entry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
+pub enum InputError {
+    /// A value is NaN or infinite.
+    #[error("{what}[{index}] is not finite")]
+    NonFinite {
+        /// Which input (`"initial state"`, `"params"`, `"stage params"`, `"obstacle"`, ...).
+        what: &'static str,
+        /// Index of the entry within that input.
+        index: usize,
+    },
+    /// A slice has the wrong length.
+    #[error("{what} has length {got}, expected {expected}")]
+    WrongLength {
+        /// Which input.
+        what: &'static str,
+        /// Length required.
+        expected: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// A stage or obstacle index is out of range.
+    #[error("{what} index {index} out of range (limit {limit})")]
+    OutOfRange {
+        /// Which index (`"stage"`, `"obstacle"`).
+        what: &'static str,
+        /// The index given.
+        index: usize,
+        /// The exclusive upper limit.
+        limit: usize,
+    },
+    /// A variable's lower bound exceeds its upper bound (index of the NLP variable).
+    #[error("bounds of variable {index} are crossed")]
+    CrossedBounds {
+        /// Which input.
+        what: &'static str,
+        /// Index of the variable.
+        index: usize,
+    },
+}
+
+/// Scaled KKT residuals at the returned point.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct KktResiduals {
+    /// `||grad f - J' lambda - mu_lower + mu_upper||_inf / max(1, ||grad f||_inf)`.
+    pub stationarity: f64,
+    /// Largest violation of an equality, an inequality or a bound.
+    pub feasibility: f64,
+    /// Largest `|lambda_i * c_i|` over inequalities and bounds.
+    pub complementarity: f64,
+}
+
+impl KktResiduals {
+    /// Residuals that are all NaN-free and infinite, used before anything was computed.
+    pub fn unknown() -> Self {
+        KktResiduals {
+            stationarity: f64::INFINITY,
+            feasibility: f64::INFINITY,
+            complementarity: f64::INFINITY,
+        }
+    }
+}
+
+/// Summary of one call to `solve`. The primal and dual vectors stay in the solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveResult {
+    /// How the solve ended.
+    pub status: SolveStatus,
+    /// The invalid input, when `status == InvalidInput`.
+    pub input_error: Option<InputError>,
+    /// SQP iterations (QP subproblems solved, elastic ones included).
+    pub sqp_iterations: usize,
+    /// Interior-point iterations summed over all QPs.
+    pub qp_iterations: usize,
+    /// Number of SQP iterations that needed the elastic (l1-relaxed) QP.
+    pub elastic_iterations: usize,
+    /// Objective at the returned point (`NaN` never: infinite when unknown).
+    pub objective: f64,
+    /// KKT residuals at the returned point and multipliers.
+    pub kkt: KktResiduals,
+    /// Wall time of the call.
+    pub solve_time: Duration,
+}
+
+impl SolveResult {
+    pub(crate) fn invalid(e: InputError) -> Self {
+        SolveResult {
+            status: SolveStatus::InvalidInput,
+            input_error: Some(e),
+            sqp_iterations: 0,
+            qp_iterations: 0,
+            elastic_iterations: 0,
+            objective: f64::INFINITY,
+            kkt: KktResiduals::unknown(),
+            solve_time: Duration::ZERO,
+        }
+    }
+}

@@ -1,0 +1,302 @@
+//! Textbook problems through the NLP layer, against their published optima
+//! (Hock & Schittkowski, "Test Examples for Nonlinear Programming Codes", 1981).
+
+use ocp_runtime::{Nlp, NlpShape, SolveStatus, SparsityPattern, SqpSettings, SqpSolver};
+
+/// A small dense-Hessian NLP defined by closures.
+struct Dense {
+    shape: NlpShape,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    x0: Vec<f64>,
+    f: fn(&[f64]) -> f64,
+    grad: fn(&[f64], &mut [f64]),
+    cons: fn(&[f64], &mut [f64]),
+    /// Dense row-major Jacobian `m x n`.
+    jac: fn(&[f64], &mut [f64]),
+    /// Dense row-major Hessian of `sigma f - lambda' c`.
+    hess: fn(&[f64], f64, &[f64], &mut [f64]),
+    jbuf: Vec<f64>,
+    hbuf: Vec<f64>,
+}
+
+impl Dense {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        n: usize,
+        m_eq: usize,
+        m_in: usize,
+        lower: &[(usize, f64)],
+        upper: &[(usize, f64)],
+        x0: &[f64],
+        f: fn(&[f64]) -> f64,
+        grad: fn(&[f64], &mut [f64]),
+        cons: fn(&[f64], &mut [f64]),
+        jac: fn(&[f64], &mut [f64]),
+        hess: fn(&[f64], f64, &[f64], &mut [f64]),
+    ) -> Self {
+        let m = m_eq + m_in;
+        let jc: Vec<_> = (0..n).flat_map(|c| (0..m).map(move |r| (r, c))).collect();
+        let hc: Vec<_> = (0..n).flat_map(|c| (c..n).map(move |r| (r, c))).collect();
+        let shape = NlpShape {
+            n,
+            m_eq,
+            m_in,
+            lower_bounded: lower.iter().map(|b| b.0).collect(),
+            upper_bounded: upper.iter().map(|b| b.0).collect(),
+            jacobian: SparsityPattern::from_coords(m, n, &jc).0,
+            hessian: SparsityPattern::from_coords(n, n, &hc).0,
+            blocks: vec![0..n],
+        };
+        Dense {
+            shape,
+            lower: lower.iter().map(|b| b.1).collect(),
+            upper: upper.iter().map(|b| b.1).collect(),
+            x0: x0.to_vec(),
+            f,
+            grad,
+            cons,
+            jac,
+            hess,
+            jbuf: vec![0.0; m * n],
+            hbuf: vec![0.0; n * n],
+        }
+    }
+}
+
+impl Nlp for Dense {
+    fn shape(&self) -> &NlpShape {
+        &self.shape
+    }
+    fn bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.copy_from_slice(&self.lower);
+        upper.copy_from_slice(&self.upper);
+    }
+    fn objective(&mut self, z: &[f64]) -> f64 {
+        (self.f)(z)
+    }
+    fn gradient(&mut self, z: &[f64], g: &mut [f64]) {
+        (self.grad)(z, g)
+    }
+    fn constraints(&mut self, z: &[f64], c: &mut [f64]) {
+        (self.cons)(z, c)
+    }
+    fn jacobian(&mut self, z: &[f64], jac: &mut [f64]) {
+        (self.jac)(z, &mut self.jbuf);
+        let p = &self.shape.jacobian;
+        let n = self.shape.n;
+        for (k, (&r, &c)) in p.rows.iter().zip(&p.cols).enumerate() {
+            jac[k] = self.jbuf[r * n + c];
+        }
+    }
+    fn hessian(&mut self, z: &[f64], sigma: f64, lambda: &[f64], hess: &mut [f64]) {
+        (self.hess)(z, sigma, lambda, &mut self.hbuf);
+        let p = &self.shape.hessian;
+        let n = self.shape.n;
+        for (k, (&r, &c)) in p.rows.iter().zip(&p.cols).enumerate() {
+            hess[k] = self.hbuf[r * n + c];
+        }
+    }
+    fn initial_guess(&mut self, z: &mut [f64]) {
+        z.copy_from_slice(&self.x0);
+    }
+}
+
+fn settings() -> SqpSettings {
+    SqpSettings::builder()
+        .tol(1e-9)
+        .max_iter(100)
+        .build()
+        .unwrap()
+}
+
+fn hs71() -> Dense {
+    let b: Vec<_> = (0..4).map(|i| (i, 1.0)).collect();
+    let u: Vec<_> = (0..4).map(|i| (i, 5.0)).collect();
+    Dense::new(
+        4,
+        1,
+        1,
+        &b,
+        &u,
+        &[1.0, 5.0, 5.0, 1.0],
+        |x| x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2],
+        |x, g| {
+            let s = x[0] + x[1] + x[2];
+            g[0] = x[3] * s + x[0] * x[3];
+            g[1] = x[0] * x[3];
+            g[2] = x[0] * x[3] + 1.0;
+            g[3] = x[0] * s;
+        },
+        |x, c| {
+            c[0] = x.iter().map(|v| v * v).sum::<f64>() - 40.0;
+            c[1] = x[0] * x[1] * x[2] * x[3] - 25.0;
+        },
+        |x, j| {
+            for i in 0..4 {
+                j[i] = 2.0 * x[i];
+            }
+            j[4] = x[1] * x[2] * x[3];
+            j[5] = x[0] * x[2] * x[3];
+            j[6] = x[0] * x[1] * x[3];
+            j[7] = x[0] * x[1] * x[2];
+        },
+        |x, s, l, h| {
+            h.fill(0.0);
+            let set = |h: &mut [f64], r: usize, c: usize, v: f64| {
+                h[r * 4 + c] += v;
+                if r != c {
+                    h[c * 4 + r] += v;
+                }
+            };
+            // objective
+            set(h, 0, 0, s * 2.0 * x[3]);
+            set(h, 1, 0, s * x[3]);
+            set(h, 2, 0, s * x[3]);
+            set(h, 3, 0, s * (2.0 * x[0] + x[1] + x[2]));
+            set(h, 3, 1, s * x[0]);
+            set(h, 3, 2, s * x[0]);
+            // equality: 2 I
+            for i in 0..4 {
+                set(h, i, i, -l[0] * 2.0);
+            }
+            // inequality: product
+            set(h, 1, 0, -l[1] * x[2] * x[3]);
+            set(h, 2, 0, -l[1] * x[1] * x[3]);
+            set(h, 3, 0, -l[1] * x[1] * x[2]);
+            set(h, 2, 1, -l[1] * x[0] * x[3]);
+            set(h, 3, 1, -l[1] * x[0] * x[2]);
+            set(h, 3, 2, -l[1] * x[0] * x[1]);
+        },
+    )
+}
+
+#[test]
+fn hs71_reaches_published_optimum() {
+    let mut s = SqpSolver::<_>::new(hs71(), settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    let x = s.primal();
+    let xs = [1.0, 4.7429994, 3.8211503, 1.3794082];
+    for i in 0..4 {
+        assert!((x[i] - xs[i]).abs() < 1e-6, "x = {x:?}");
+    }
+    assert!((r.objective - 17.0140173).abs() < 1e-6, "{r:?}");
+    // x1 sits at its lower bound with a positive multiplier; the product row is active.
+    assert!(s.lower_bound_multipliers()[0] > 1e-3);
+    assert!(s.multipliers()[1] > 1e-3);
+    println!("hs71: {r:?}");
+}
+
+#[test]
+fn hs35_reaches_published_optimum() {
+    let lower: Vec<_> = (0..3).map(|i| (i, 0.0)).collect();
+    let nlp = Dense::new(
+        3,
+        0,
+        1,
+        &lower,
+        &[],
+        &[0.5, 0.5, 0.5],
+        |x| {
+            9.0 - 8.0 * x[0] - 6.0 * x[1] - 4.0 * x[2]
+                + 2.0 * x[0] * x[0]
+                + 2.0 * x[1] * x[1]
+                + x[2] * x[2]
+                + 2.0 * x[0] * x[1]
+                + 2.0 * x[0] * x[2]
+        },
+        |x, g| {
+            g[0] = -8.0 + 4.0 * x[0] + 2.0 * x[1] + 2.0 * x[2];
+            g[1] = -6.0 + 4.0 * x[1] + 2.0 * x[0];
+            g[2] = -4.0 + 2.0 * x[2] + 2.0 * x[0];
+        },
+        |x, c| c[0] = 3.0 - x[0] - x[1] - 2.0 * x[2],
+        |_, j| j.copy_from_slice(&[-1.0, -1.0, -2.0]),
+        |_, s, _, h| {
+            h.copy_from_slice(&[4.0, 2.0, 2.0, 2.0, 4.0, 0.0, 2.0, 0.0, 2.0]);
+            h.iter_mut().for_each(|v| *v *= s);
+        },
+    );
+    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    let xs = [4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0];
+    for i in 0..3 {
+        assert!((s.primal()[i] - xs[i]).abs() < 1e-6, "{:?}", s.primal());
+    }
+    assert!((r.objective - 1.0 / 9.0).abs() < 1e-8);
+}
+
+#[test]
+fn hs21_reaches_published_optimum() {
+    let nlp = Dense::new(
+        2,
+        0,
+        1,
+        &[(0, 2.0), (1, -50.0)],
+        &[(0, 50.0), (1, 50.0)],
+        &[-1.0, -1.0],
+        |x| 0.01 * x[0] * x[0] + x[1] * x[1] - 100.0,
+        |x, g| {
+            g[0] = 0.02 * x[0];
+            g[1] = 2.0 * x[1];
+        },
+        |x, c| c[0] = 10.0 * x[0] - x[1] - 10.0,
+        |_, j| j.copy_from_slice(&[10.0, -1.0]),
+        |_, s, _, h| h.copy_from_slice(&[0.02 * s, 0.0, 0.0, 2.0 * s]),
+    );
+    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    assert!((s.primal()[0] - 2.0).abs() < 1e-7 && s.primal()[1].abs() < 1e-7);
+    assert!((r.objective + 99.96).abs() < 1e-8);
+}
+
+#[test]
+fn hs6_nonlinear_equality() {
+    // min (1 - x1)^2  s.t. 10 (x2 - x1^2) = 0, from (-1.2, 1): x* = (1, 1), f* = 0.
+    let nlp = Dense::new(
+        2,
+        1,
+        0,
+        &[],
+        &[],
+        &[-1.2, 1.0],
+        |x| (1.0 - x[0]).powi(2),
+        |x, g| {
+            g[0] = -2.0 * (1.0 - x[0]);
+            g[1] = 0.0;
+        },
+        |x, c| c[0] = 10.0 * (x[1] - x[0] * x[0]),
+        |x, j| j.copy_from_slice(&[-20.0 * x[0], 10.0]),
+        |_, s, l, h| h.copy_from_slice(&[2.0 * s + 20.0 * l[0], 0.0, 0.0, 0.0]),
+    );
+    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    assert!((s.primal()[0] - 1.0).abs() < 1e-6 && (s.primal()[1] - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn infeasible_nlp_is_reported() {
+    // x1^2 + x2^2 >= 3 cannot hold inside the box [0, 1]^2 (the best is 2, at (1, 1)).
+    let nlp = Dense::new(
+        2,
+        0,
+        1,
+        &[(0, 0.0), (1, 0.0)],
+        &[(0, 1.0), (1, 1.0)],
+        &[0.5, 0.5],
+        |x| (x[0] - 0.2).powi(2) + (x[1] - 0.1).powi(2),
+        |x, g| g.copy_from_slice(&[2.0 * (x[0] - 0.2), 2.0 * (x[1] - 0.1)]),
+        |x, c| c[0] = x[0] * x[0] + x[1] * x[1] - 3.0,
+        |x, j| j.copy_from_slice(&[2.0 * x[0], 2.0 * x[1]]),
+        |_, s, l, h| h.copy_from_slice(&[2.0 * s - 2.0 * l[0], 0.0, 0.0, 2.0 * s - 2.0 * l[0]]),
+    );
+    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
+    assert!((r.kkt.feasibility - 1.0).abs() < 1e-6, "{r:?}");
+    assert!((s.primal()[0] - 1.0).abs() < 1e-6 && (s.primal()[1] - 1.0).abs() < 1e-6);
+}

@@ -1,0 +1,316 @@
+//! Command-line arguments of the `crowdnav` binary and their validation.
+
+use crate::controllers::{check_gamma, ControllerKind};
+use crate::env::EnvConfig;
+use crate::scenario::{Crossing, Phase, ScenarioConfig};
+use crate::table::DEFAULT_GAMMAS;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use problems::registry::Robot;
+use std::path::PathBuf;
+
+/// An error for the user: a message and the process exit code.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct CliError {
+    /// Exit code: 2 for bad input, 1 for failures while running.
+    pub code: i32,
+    /// What went wrong.
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input (exit code 2).
+    pub fn input(message: impl Into<String>) -> Self {
+        CliError {
+            code: 2,
+            message: message.into(),
+        }
+    }
+
+    /// A failure while running (exit code 1).
+    pub fn failure(message: impl Into<String>) -> Self {
+        CliError {
+            code: 1,
+            message: message.into(),
+        }
+    }
+}
+
+/// The CrowdNav benchmark: ORCA and the paper's MPC controllers in CrowdNav's circle crossing.
+#[derive(Debug, Parser)]
+#[command(name = "crowdnav", version)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the paper's table rows over the test cases; write cases.jsonl and summary.csv.
+    Table(TableArgs),
+    /// Run one episode and print its outcome.
+    Run(RunArgs),
+    /// Draw every controller's trajectory for one case (SVG and PNG).
+    Plot(PlotArgs),
+    /// Write a self-contained HTML animation of one case.
+    Animate(AnimateArgs),
+}
+
+/// The robot model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RobotArg {
+    /// Point mass with acceleration input.
+    DoubleIntegrator,
+    /// Unicycle with speed and turn-rate input.
+    Unicycle,
+}
+
+impl RobotArg {
+    /// The registry's robot.
+    pub fn robot(self) -> Robot {
+        match self {
+            RobotArg::DoubleIntegrator => Robot::DoubleIntegrator,
+            RobotArg::Unicycle => Robot::Unicycle,
+        }
+    }
+
+    /// Short name for file names.
+    pub fn slug(self) -> &'static str {
+        match self {
+            RobotArg::DoubleIntegrator => "di",
+            RobotArg::Unicycle => "unicycle",
+        }
+    }
+}
+
+/// Case phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PhaseArg {
+    /// Test cases (seed 1000 + k, k < 500).
+    Test,
+    /// Validation cases (seed k, k < 100).
+    Val,
+    /// Training cases (seed 2000 + k).
+    Train,
+}
+
+/// Human placement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CrossingArg {
+    /// Circle crossing (the paper's scenario).
+    Circle,
+    /// Square crossing.
+    Square,
+}
+
+/// Environment options shared by every subcommand.
+#[derive(Debug, Clone, Args)]
+pub struct EnvArgs {
+    /// Robot model of the MPC controllers.
+    #[arg(long, value_enum, default_value = "double-integrator")]
+    pub robot: RobotArg,
+    /// Simulation and control time step (s).
+    #[arg(long, default_value_t = 0.2, allow_negative_numbers = true)]
+    pub time_step: f64,
+    /// Make the robot visible to the humans.
+    #[arg(long)]
+    pub visible: bool,
+    /// Case phase.
+    #[arg(long, value_enum, default_value = "test")]
+    pub phase: PhaseArg,
+    /// Human placement rule.
+    #[arg(long, value_enum, default_value = "circle")]
+    pub crossing: CrossingArg,
+    /// Number of humans.
+    #[arg(long, default_value_t = 5, allow_negative_numbers = true)]
+    pub humans: i64,
+    /// Randomise human radius and preferred speed.
+    #[arg(long)]
+    pub randomize_attributes: bool,
+}
+
+/// `crowdnav table`.
+#[derive(Debug, Clone, Args)]
+pub struct TableArgs {
+    /// Environment options.
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// Comma-separated controllers (default: the paper's rows for the robot).
+    #[arg(long)]
+    pub controllers: Option<String>,
+    /// Comma-separated gammas for the CBF controllers.
+    #[arg(long, allow_negative_numbers = true)]
+    pub gammas: Option<String>,
+    /// Number of cases (0..N).
+    #[arg(long, default_value_t = 500, allow_negative_numbers = true)]
+    pub cases: i64,
+    /// Worker threads (default: all cores).
+    #[arg(long, allow_negative_numbers = true)]
+    pub jobs: Option<i64>,
+    /// Output directory (default: results/table-<robot>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// `crowdnav run`.
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    /// Environment options.
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// Controller name.
+    #[arg(long)]
+    pub controller: String,
+    /// CBF decay rate (default 0.10 for the CBF controllers).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma: Option<f64>,
+    /// Case index.
+    #[arg(long, allow_negative_numbers = true)]
+    pub case: i64,
+}
+
+/// `crowdnav plot`.
+#[derive(Debug, Clone, Args)]
+pub struct PlotArgs {
+    /// Environment options.
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// Case index.
+    #[arg(long, allow_negative_numbers = true)]
+    pub case: i64,
+    /// Comma-separated controllers (default: the paper's rows for the robot).
+    #[arg(long)]
+    pub controllers: Option<String>,
+    /// Gamma of the CBF controllers.
+    #[arg(long, default_value_t = 0.08, allow_negative_numbers = true)]
+    pub gamma: f64,
+    /// Seconds between labelled positions.
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    pub label_every: f64,
+    /// Output directory.
+    #[arg(long, default_value = "results/plots")]
+    pub out: PathBuf,
+}
+
+/// `crowdnav animate`.
+#[derive(Debug, Clone, Args)]
+pub struct AnimateArgs {
+    /// Environment options.
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// Case index.
+    #[arg(long, allow_negative_numbers = true)]
+    pub case: i64,
+    /// Comma-separated controllers (default: the paper's rows for the robot).
+    #[arg(long)]
+    pub controllers: Option<String>,
+    /// Gamma of the CBF controllers.
+    #[arg(long, default_value_t = 0.08, allow_negative_numbers = true)]
+    pub gamma: f64,
+    /// Output file (default: results/animations/case<K>-<robot>.html).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl EnvArgs {
+    /// The phase.
+    pub fn phase(&self) -> Phase {
+        match self.phase {
+            PhaseArg::Test => Phase::Test,
+            PhaseArg::Val => Phase::Val,
+            PhaseArg::Train => Phase::Train,
+        }
+    }
+
+    /// The validated environment configuration.
+    pub fn config(&self) -> Result<EnvConfig, CliError> {
+        if !(self.time_step.is_finite() && self.time_step > 0.0) {
+            return Err(CliError::input(format!(
+                "--time-step must be positive, got {}",
+                self.time_step
+            )));
+        }
+        let human_num = count("--humans", self.humans, 0)?;
+        Ok(EnvConfig {
+            scenario: ScenarioConfig {
+                crossing: match self.crossing {
+                    CrossingArg::Circle => Crossing::Circle,
+                    CrossingArg::Square => Crossing::Square,
+                },
+                human_num: human_num as usize,
+                randomize_attributes: self.randomize_attributes,
+                ..ScenarioConfig::default()
+            },
+            time_step: self.time_step,
+            robot_visible: self.visible,
+            ..EnvConfig::default()
+        })
+    }
+
+    /// Validates a case index against the phase.
+    pub fn case(&self, case: i64) -> Result<u32, CliError> {
+        let phase = self.phase();
+        let limit = phase
+            .size()
+            .map(i64::from)
+            .unwrap_or(u32::MAX as i64 - 2000);
+        if case < 0 || case >= limit {
+            return Err(CliError::input(format!(
+                "--case must be in 0..{limit} for the {:?} phase, got {case}",
+                self.phase
+            )));
+        }
+        Ok(case as u32)
+    }
+}
+
+/// Validates a count that must be at least `min`.
+pub fn count(flag: &str, value: i64, min: i64) -> Result<u32, CliError> {
+    if value < min || value > u32::MAX as i64 {
+        return Err(CliError::input(format!(
+            "{flag} must be at least {min}, got {value}"
+        )));
+    }
+    Ok(value as u32)
+}
+
+/// Parses a controller list, or the robot's defaults when absent.
+pub fn controllers(list: Option<&str>, robot: Robot) -> Result<Vec<ControllerKind>, CliError> {
+    let kinds = match list {
+        Some(l) => ControllerKind::parse_list(l).map_err(|e| CliError::input(e.to_string()))?,
+        None => ControllerKind::defaults(robot),
+    };
+    if kinds.is_empty() {
+        return Err(CliError::input("--controllers lists no controller"));
+    }
+    Ok(kinds)
+}
+
+/// Parses and checks a gamma list, or the paper's gammas when absent.
+pub fn gammas(list: Option<&str>) -> Result<Vec<f64>, CliError> {
+    let Some(list) = list else {
+        return Ok(DEFAULT_GAMMAS.to_vec());
+    };
+    let mut out = Vec::new();
+    for item in list.split(',').filter(|s| !s.trim().is_empty()) {
+        let g: f64 = item
+            .trim()
+            .parse()
+            .map_err(|_| CliError::input(format!("--gammas: '{item}' is not a number")))?;
+        out.push(gamma(g)?);
+    }
+    if out.is_empty() {
+        return Err(CliError::input("--gammas lists no value"));
+    }
+    Ok(out)
+}
+
+/// Checks one gamma.
+pub fn gamma(g: f64) -> Result<f64, CliError> {
+    check_gamma(g).map_err(|e| CliError::input(e.to_string()))
+}

@@ -1,0 +1,163 @@
+//! The `crowdnav` subcommands.
+
+use crate::cli::{self, CliError, Command, EnvArgs, RunArgs, TableArgs};
+use crate::controllers::{ControllerError, ControllerKind};
+use crate::output;
+use crate::report;
+use crate::table::{self, RunConfig, RunError};
+use problems::registry::RegistryError;
+use std::path::Path;
+use std::time::Instant;
+
+/// Maps a run error to a user error with the right exit code.
+pub fn run_error(e: RunError) -> CliError {
+    match &e {
+        RunError::Controller(ControllerError::Registry(RegistryError::Unavailable(..)))
+        | RunError::Pool(_) => CliError::failure(e.to_string()),
+        _ => CliError::input(e.to_string()),
+    }
+}
+
+fn io_error(what: &str, path: &Path, e: std::io::Error) -> CliError {
+    CliError::input(format!("cannot write {what} {}: {e}", path.display()))
+}
+
+/// Runs a parsed command.
+pub fn dispatch(command: Command) -> Result<(), CliError> {
+    match command {
+        Command::Table(a) => table_cmd(&a),
+        Command::Run(a) => run_cmd(&a),
+        Command::Plot(a) => crate::plot::plot_cmd(&a),
+        Command::Animate(a) => crate::animate::animate_cmd(&a),
+    }
+}
+
+/// The shared run configuration of `env`.
+pub fn run_config(env: &EnvArgs) -> Result<RunConfig, CliError> {
+    Ok(RunConfig {
+        robot: env.robot.robot(),
+        env: env.config()?,
+        phase: env.phase(),
+    })
+}
+
+fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
+    let config = run_config(&a.env)?;
+    let kinds = cli::controllers(a.controllers.as_deref(), config.robot)?;
+    let gammas = cli::gammas(a.gammas.as_deref())?;
+    let cases = cli::count("--cases", a.cases, 1)?;
+    a.env.case(cases as i64 - 1).map_err(|_| {
+        CliError::input(format!(
+            "--cases {cases} exceeds the {:?} phase's cases",
+            a.env.phase
+        ))
+    })?;
+    let jobs = match a.jobs {
+        Some(j) => cli::count("--jobs", j, 1)? as usize,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("results").join(format!("table-{}", a.env.robot.slug())));
+    output::prepare_dir(&out).map_err(|e| io_error("to output directory", &out, e))?;
+
+    let rows = table::rows(&kinds, &gammas);
+    let start = Instant::now();
+    let results =
+        table::run_table(&config, &rows, cases, jobs, !a.no_progress).map_err(run_error)?;
+    let wall = start.elapsed().as_secs_f64();
+
+    let jsonl = report::cases_jsonl(&results, config.env.time_limit);
+    let csv = report::summary_csv(&results);
+    output::write_all_atomic(&[
+        (out.join("cases.jsonl"), jsonl.into_bytes()),
+        (out.join("summary.csv"), csv.into_bytes()),
+    ])
+    .map_err(|e| io_error("results to", &out, e))?;
+
+    print!("{}", report::format_table(&results));
+    println!(
+        "{} rows x {cases} cases in {wall:.1} s with {jobs} jobs; wrote {}/cases.jsonl and summary.csv",
+        rows.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// The gamma a single-controller command uses: the given one where the controller has a
+/// gamma (0.10 when absent), none otherwise.
+pub fn effective_gamma(kind: ControllerKind, gamma: Option<f64>) -> Result<Option<f64>, CliError> {
+    match (kind.uses_gamma(), gamma) {
+        (true, Some(g)) => Ok(Some(cli::gamma(g)?)),
+        (true, None) => Ok(Some(0.10)),
+        (false, None) => Ok(None),
+        (false, Some(_)) => Err(CliError::input(format!("{} takes no --gamma", kind.name()))),
+    }
+}
+
+fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
+    let config = run_config(&a.env)?;
+    let kind = ControllerKind::parse(&a.controller).map_err(|e| CliError::input(e.to_string()))?;
+    let gamma = effective_gamma(kind, a.gamma)?;
+    let case = a.env.case(a.case)?;
+    let row = table::Row {
+        controller: kind,
+        gamma,
+    };
+    let e = table::run_case(&config, &row, case, false).map_err(run_error)?;
+    let fmt_ms = |v: f64| {
+        if e.solve_ms.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    println!(
+        "controller {}  gamma {}",
+        kind.name(),
+        gamma.map_or("-".into(), |g| format!("{g}"))
+    );
+    println!(
+        "case {case} ({:?}), {:?} robot, time step {}, robot {}",
+        a.env.phase,
+        config.robot,
+        config.env.time_step,
+        if config.env.robot_visible {
+            "visible"
+        } else {
+            "invisible"
+        }
+    );
+    println!("outcome {}", e.outcome.as_str());
+    println!("time {:.3} s", e.global_time);
+    println!("steps {}", e.steps);
+    println!("danger steps {}", e.danger_steps);
+    println!("solver failures {}", e.failures);
+    println!(
+        "solve time mean {} ms, max {} ms",
+        fmt_ms(e.solve_ms_mean()),
+        fmt_ms(e.solve_ms_max())
+    );
+    println!("min clearance {:.4} m", e.min_dist);
+    Ok(())
+}
+
+/// Validates the arguments common to `plot` and `animate` and runs every controller on the case.
+pub fn run_case_all(
+    env: &EnvArgs,
+    controllers: Option<&str>,
+    gamma: f64,
+    case: i64,
+) -> Result<Vec<(table::Row, crate::episode::EpisodeResult)>, CliError> {
+    let config = run_config(env)?;
+    let kinds = cli::controllers(controllers, config.robot)?;
+    let gamma = cli::gamma(gamma)?;
+    let case = env.case(case)?;
+    let mut out = Vec::new();
+    for row in table::rows(&kinds, &[gamma]) {
+        let e = table::run_case(&config, &row, case, true).map_err(run_error)?;
+        out.push((row, e));
+    }
+    Ok(out)
+}

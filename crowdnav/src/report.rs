@@ -1,0 +1,90 @@
+//! Rendering a run: the paper's table layout on the terminal, `cases.jsonl` and `summary.csv`.
+
+use crate::metrics::Summary;
+use crate::table::{CaseRecord, RowResult};
+use std::fmt::Write;
+
+fn gamma_text(g: Option<f64>) -> String {
+    g.map(|g| format!("{g:.2}")).unwrap_or_else(|| "-".into())
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map(|v| format!("{v:.digits$}"))
+        .unwrap_or_else(|| "-".into())
+}
+
+/// The table as the paper prints it (Controller, gamma, S, C, T, FS, ST) plus a timeout column.
+pub fn format_table(results: &[RowResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<10} {:>5} {:>6} {:>6} {:>6} {:>7} {:>7} {:>6}",
+        "Controller", "gamma", "S", "C", "T", "FS", "ST", "TO"
+    );
+    for r in results {
+        let m = Summary::of(r.episodes.iter().map(|(_, e)| e));
+        let has_solver = m.solve_ms_mean.is_some();
+        let fs = has_solver.then_some(m.failures_per_episode);
+        let _ = writeln!(
+            s,
+            "{:<10} {:>5} {:>6.3} {:>6.3} {:>6} {:>7} {:>7} {:>6.3}",
+            r.row.controller.name(),
+            gamma_text(r.row.gamma),
+            m.success_rate(),
+            m.collision_rate(),
+            opt(m.nav_time, 2),
+            opt(fs, 3),
+            opt(m.solve_ms_mean, 2),
+            m.timeout_rate(),
+        );
+    }
+    s
+}
+
+/// `cases.jsonl`: one JSON object per row and case, rows in table order, cases ascending.
+pub fn cases_jsonl(results: &[RowResult], time_limit: f64) -> String {
+    let mut s = String::new();
+    for r in results {
+        for (case, e) in &r.episodes {
+            let rec = CaseRecord::new(&r.row, *case, e, time_limit);
+            if let Ok(line) = serde_json::to_string(&rec) {
+                s.push_str(&line);
+                s.push('\n');
+            }
+        }
+    }
+    s
+}
+
+fn csv_num(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{v}"),
+        _ => String::new(),
+    }
+}
+
+/// `summary.csv`: one line per row.
+pub fn summary_csv(results: &[RowResult]) -> String {
+    let mut s = String::from(
+        "controller,gamma,cases,success,collision,timeout,nav_time,danger_frequency,fs,st_ms,min_dist\n",
+    );
+    for r in results {
+        let m = Summary::of(r.episodes.iter().map(|(_, e)| e));
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.row.controller.name(),
+            csv_num(r.row.gamma),
+            m.cases,
+            m.success_rate(),
+            m.collision_rate(),
+            m.timeout_rate(),
+            csv_num(m.nav_time),
+            m.danger_frequency,
+            m.failures_per_episode,
+            csv_num(m.solve_ms_mean),
+            csv_num(Some(m.min_dist)),
+        );
+    }
+    s
+}

@@ -1,0 +1,197 @@
+//! The benchmark runner behind `crowdnav table`: the paper's rows over CrowdNav's test cases,
+//! cases in parallel, results independent of the number of workers.
+
+use crate::controllers::{ControllerError, ControllerKind};
+use crate::env::{Env, EnvConfig, EnvError};
+use crate::episode::{run_episode, EpisodeOutcome, EpisodeResult};
+use crate::scenario::Phase;
+use indicatif::{ProgressBar, ProgressStyle};
+use problems::registry::Robot;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The paper's CBF decay rates.
+pub const DEFAULT_GAMMAS: [f64; 3] = [0.08, 0.10, 0.12];
+
+/// One table row: a controller and, where it has one, its gamma.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// CBF decay rate, `None` for controllers without one.
+    pub gamma: Option<f64>,
+}
+
+/// The rows for `controllers`, each CBF controller once per gamma, in the given order.
+pub fn rows(controllers: &[ControllerKind], gammas: &[f64]) -> Vec<Row> {
+    let mut out = Vec::new();
+    for &controller in controllers {
+        if controller.uses_gamma() {
+            out.extend(gammas.iter().map(|&g| Row {
+                controller,
+                gamma: Some(g),
+            }));
+        } else {
+            out.push(Row {
+                controller,
+                gamma: None,
+            });
+        }
+    }
+    out
+}
+
+/// What every episode of a run shares.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunConfig {
+    /// The robot model the MPC controllers drive.
+    pub robot: Robot,
+    /// The environment.
+    pub env: EnvConfig,
+    /// The phase the cases come from.
+    pub phase: Phase,
+}
+
+/// Why a run could not be done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    /// The controller could not be built.
+    #[error("{0}")]
+    Controller(#[from] ControllerError),
+    /// The environment could not be built.
+    #[error("{0}")]
+    Env(#[from] EnvError),
+    /// The worker pool could not be started.
+    #[error("cannot start {0} worker threads")]
+    Pool(usize),
+}
+
+/// Runs one episode of `row` on `case`, building a fresh controller.
+pub fn run_case(
+    config: &RunConfig,
+    row: &Row,
+    case: u32,
+    record: bool,
+) -> Result<EpisodeResult, RunError> {
+    let mut controller = row.controller.build(config.robot, row.gamma)?;
+    let mut env = Env::new(config.env, config.phase, case)?;
+    Ok(run_episode(&mut env, controller.as_mut(), record))
+}
+
+/// One line of `cases.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CaseRecord {
+    /// Controller name.
+    pub controller: &'static str,
+    /// Gamma, `null` where none.
+    pub gamma: Option<f64>,
+    /// Case index.
+    pub case: u32,
+    /// `success`, `collision` or `timeout`.
+    pub outcome: EpisodeOutcome,
+    /// Final `global_time` (s); timeouts are recorded as the time limit, as CrowdNav does.
+    pub time: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Dangerous steps.
+    pub danger_steps: usize,
+    /// Solver failures.
+    pub failures: usize,
+    /// Mean solve time per control step (ms), 0 for controllers without a solver.
+    pub solve_ms_mean: f64,
+    /// Largest solve time (ms).
+    pub solve_ms_max: f64,
+    /// Smallest robot-human clearance (m).
+    pub min_dist: f64,
+}
+
+impl CaseRecord {
+    /// The record of `result`.
+    pub fn new(row: &Row, case: u32, result: &EpisodeResult, time_limit: f64) -> Self {
+        CaseRecord {
+            controller: row.controller.name(),
+            gamma: row.gamma,
+            case,
+            outcome: result.outcome,
+            time: match result.outcome {
+                EpisodeOutcome::Timeout => time_limit,
+                _ => result.global_time,
+            },
+            steps: result.steps,
+            danger_steps: result.danger_steps,
+            failures: result.failures,
+            solve_ms_mean: result.solve_ms_mean(),
+            solve_ms_max: result.solve_ms_max(),
+            min_dist: result.min_dist,
+        }
+    }
+}
+
+/// The episodes of one row, in case order.
+#[derive(Clone, Debug)]
+pub struct RowResult {
+    /// The row.
+    pub row: Row,
+    /// `(case, result)` in increasing case order.
+    pub episodes: Vec<(u32, EpisodeResult)>,
+}
+
+/// Runs every row on cases `0..cases` with `jobs` workers, showing a progress bar when
+/// `progress` is set. Every controller is built once up front so that an unavailable one is
+/// reported before any work starts.
+pub fn run_table(
+    config: &RunConfig,
+    rows: &[Row],
+    cases: u32,
+    jobs: usize,
+    progress: bool,
+) -> Result<Vec<RowResult>, RunError> {
+    for row in rows {
+        row.controller.build(config.robot, row.gamma)?;
+    }
+    // Check the case range once before starting.
+    if cases > 0 {
+        Env::new(config.env, config.phase, cases - 1)?;
+    }
+    let tasks: Vec<(usize, u32)> = (0..rows.len())
+        .flat_map(|r| (0..cases).map(move |c| (r, c)))
+        .collect();
+    let bar = if progress {
+        let bar = ProgressBar::new(tasks.len() as u64);
+        if let Ok(style) = ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} episodes ({eta})",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar
+    } else {
+        ProgressBar::hidden()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|_| RunError::Pool(jobs))?;
+    let mut done: Vec<(usize, u32, EpisodeResult)> = pool.install(|| {
+        tasks
+            .par_iter()
+            .map(|&(r, c)| {
+                let result = run_case(config, &rows[r], c, false);
+                bar.inc(1);
+                result.map(|e| (r, c, e))
+            })
+            .collect::<Result<Vec<_>, RunError>>()
+    })?;
+    bar.finish_and_clear();
+    done.sort_by_key(|&(r, c, _)| (r, c));
+    let mut out: Vec<RowResult> = rows
+        .iter()
+        .map(|&row| RowResult {
+            row,
+            episodes: Vec::with_capacity(cases as usize),
+        })
+        .collect();
+    for (r, c, e) in done {
+        out[r].episodes.push((c, e));
+    }
+    Ok(out)
+}

@@ -1,0 +1,14 @@
+ocp_macros::ocp! {
+    pub struct M;
+    horizon = 5;
+    states { px, vx }
+    inputs { ax }
+    params { dt, r, gamma, goal[2] }
+    obstacles[2] { ox, orad }
+    dynamics {
+        px = px + dt * vx + ax;
+    }
+    stage_cost { px * px + ax * ax }
+}
+
+fn main() {}

@@ -1,0 +1,7 @@
+ocp_macros::ocp! {
+    pub struct M;
+    states { px, vx }
+    inputs { ax }
+}
+
+fn main() {}

@@ -149,7 +149,7 @@ def manifest_entry(spec, fns, blocks):
         "variable_bounds": {
             "lower": lb,
             "upper": ub,
-            "encoding": "null = none; {const: v}; {param: name, scale: s} = s * p[name]",
+            "encoding": "null = none; {const: v}; {param: name, index: i, scale: s} = s * p[i]",
         },
         "constraints": {
             "blocks": blocks,

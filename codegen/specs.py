@@ -106,13 +106,16 @@ class Spec:
         return ca.sqrt((x[0] - o[0]) ** 2 + (x[1] - o[1]) ** 2) - r
 
     def input_bounds(self):
-        """Per input component: (lower, upper), each {"param": name, "scale": s}."""
+        """Per input component: (lower, upper), each {"param": name, "index": i, "scale": s}."""
+        def par(name, scale):
+            return {"param": name, "index": self.pi(name), "scale": scale}
+
         if self.robot == "di":
-            b = ({"param": "a_max", "scale": -1.0}, {"param": "a_max", "scale": 1.0})
+            b = (par("a_max", -1.0), par("a_max", 1.0))
             return [b, b]
         return [
-            ({"param": "v_min", "scale": 1.0}, {"param": "v_max", "scale": 1.0}),
-            ({"param": "w_max", "scale": -1.0}, {"param": "w_max", "scale": 1.0}),
+            (par("v_min", 1.0), par("v_max", 1.0)),
+            (par("w_max", -1.0), par("w_max", 1.0)),
         ]
 
     # ---- stage functions as CasADi Functions -----------------------------------------------

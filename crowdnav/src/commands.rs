@@ -161,3 +161,22 @@ pub fn run_case_all(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use problems::registry::{Kind, Robot};
+
+    #[test]
+    fn unavailable_controller_is_a_failure_not_bad_input() {
+        let e = RunError::Controller(ControllerError::Registry(RegistryError::Unavailable(
+            Robot::Unicycle,
+            Kind::Ours,
+        )));
+        let c = run_error(e);
+        assert_eq!(c.code, 1);
+        assert!(c.message.contains("not available"));
+        let bad = run_error(RunError::Controller(ControllerError::BadGamma(2.0)));
+        assert_eq!(bad.code, 2);
+    }
+}

@@ -1,0 +1,182 @@
+//! The `crowdnav` binary: bad input gives one message on stderr and exit code 2; results do not
+//! depend on the number of workers.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn crowdnav(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crowdnav"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("crowdnav-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn assert_bad_input(args: &[&str], needle: &str) {
+    let out = crowdnav(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: stderr {stderr}");
+    assert!(
+        stderr.to_lowercase().contains(&needle.to_lowercase()),
+        "{args:?}: expected '{needle}' in stderr: {stderr}"
+    );
+    assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
+}
+
+fn assert_one_line_error(args: &[&str], needle: &str) {
+    assert_bad_input(args, needle);
+    let out = crowdnav(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+}
+
+#[test]
+fn unknown_controller() {
+    assert_one_line_error(&["run", "--controller", "PID", "--case", "0"], "unknown controller");
+    assert_one_line_error(
+        &["table", "--controllers", "ORCA,PID", "--cases", "1"],
+        "unknown controller",
+    );
+}
+
+#[test]
+fn non_positive_time_step() {
+    for dt in ["0", "-0.2", "nan"] {
+        assert_one_line_error(
+            &["run", "--controller", "ORCA", "--case", "0", "--time-step", dt],
+            "time-step",
+        );
+    }
+}
+
+#[test]
+fn negative_counts() {
+    assert_one_line_error(&["table", "--controllers", "ORCA", "--cases", "-5"], "--cases");
+    assert_one_line_error(&["table", "--controllers", "ORCA", "--cases", "0"], "--cases");
+    assert_one_line_error(
+        &["table", "--controllers", "ORCA", "--cases", "2", "--jobs", "-1"],
+        "--jobs",
+    );
+    assert_one_line_error(
+        &["run", "--controller", "ORCA", "--case", "0", "--humans", "-1"],
+        "--humans",
+    );
+}
+
+#[test]
+fn case_out_of_range() {
+    assert_one_line_error(&["run", "--controller", "ORCA", "--case", "500"], "--case");
+    assert_one_line_error(&["run", "--controller", "ORCA", "--case", "-1"], "--case");
+    assert_one_line_error(&["table", "--controllers", "ORCA", "--cases", "501"], "--cases");
+    assert_one_line_error(&["plot", "--case", "500", "--controllers", "ORCA"], "--case");
+    assert_one_line_error(&["animate", "--case", "999", "--controllers", "ORCA"], "--case");
+}
+
+#[test]
+fn unwritable_output_dir() {
+    let dir = scratch("unwritable");
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"x").expect("file");
+    let out = file.join("sub");
+    let out = out.to_str().expect("utf-8 path");
+    assert_one_line_error(
+        &["table", "--controllers", "ORCA", "--cases", "2", "--out", out],
+        "cannot write",
+    );
+    assert_one_line_error(
+        &["plot", "--case", "0", "--controllers", "ORCA", "--out", out],
+        "cannot write",
+    );
+}
+
+#[test]
+fn gamma_outside_unit_interval() {
+    for g in ["0", "1.5", "-0.1"] {
+        assert_one_line_error(
+            &["run", "--controller", "Ours", "--gamma", g, "--case", "0"],
+            "gamma",
+        );
+        assert_one_line_error(
+            &["table", "--controllers", "Ours", "--gammas", g, "--cases", "1"],
+            "gamma",
+        );
+    }
+    assert_one_line_error(
+        &["run", "--controller", "ORCA", "--gamma", "0.1", "--case", "0"],
+        "gamma",
+    );
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let out = crowdnav(&["table", "--no-such-flag"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = crowdnav(&["run", "--case", "0"]);
+    assert_eq!(out.status.code(), Some(2), "missing --controller");
+}
+
+fn table(dir: &Path, jobs: &str) -> (String, String) {
+    let out_dir = dir.join(format!("jobs{jobs}"));
+    let out = crowdnav(&[
+        "table",
+        "--controllers",
+        "ORCA",
+        "--cases",
+        "40",
+        "--jobs",
+        jobs,
+        "--no-progress",
+        "--out",
+        out_dir.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(&out_dir)
+        .expect("out dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    (
+        std::fs::read_to_string(out_dir.join("cases.jsonl")).expect("cases.jsonl"),
+        std::fs::read_to_string(out_dir.join("summary.csv")).expect("summary.csv"),
+    )
+}
+
+#[test]
+fn results_do_not_depend_on_jobs() {
+    let dir = scratch("jobs");
+    let (cases1, summary1) = table(&dir, "1");
+    let (cases2, summary2) = table(&dir, "2");
+    assert_eq!(cases1.lines().count(), 40);
+    let first: serde_json::Value =
+        serde_json::from_str(cases1.lines().next().expect("a line")).expect("json");
+    assert_eq!(first["controller"], "ORCA");
+    assert!(first["gamma"].is_null());
+    assert_eq!(first["case"], 0);
+    assert_eq!(first["outcome"], "success");
+    assert_eq!(cases1, cases2);
+    assert_eq!(summary1, summary2);
+}
+
+#[test]
+fn run_prints_the_episode() {
+    let out = crowdnav(&["run", "--controller", "orca", "--case", "1"]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout);
+    // Case 1 collides after 16 steps in CrowdNav's own run (tests/data fixture).
+    assert!(text.contains("outcome collision"), "{text}");
+    assert!(text.contains("steps 16"), "{text}");
+}

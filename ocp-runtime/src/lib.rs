@@ -16,8 +16,10 @@ pub mod model;
 pub mod nlp;
 pub mod qp;
 pub mod settings;
+pub mod solver;
 pub mod sqp;
 pub mod status;
+pub mod transcription;
 
 pub use clarabel_qp::ClarabelQp;
 pub use model::{
@@ -27,5 +29,7 @@ pub use model::{
 pub use nlp::{Nlp, NlpShape, SparsityPattern};
 pub use qp::{QpBackend, QpStatus, QpStructure};
 pub use settings::{HessianMode, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder};
+pub use solver::{OcpSolver, SetupError};
 pub use sqp::{ShapeError, SqpSolver};
 pub use status::{InputError, KktResiduals, SolveResult, SolveStatus};
+pub use transcription::{ModelError, OcpNlp};

@@ -168,9 +168,19 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         Ok(())
     }
 
-    /// Primal and all multipliers (constraints, lower, upper bounds), mutably, for shifting.
-    pub(crate) fn iterate_mut(&mut self) -> (&mut [f64], &mut [f64], &mut [f64], &mut [f64]) {
-        (&mut self.z, &mut self.lam, &mut self.mul, &mut self.muu)
+    /// Calls `f` with the NLP and, mutably, the primal iterate and all multipliers
+    /// (constraints, lower bounds, upper bounds), e.g. to shift them.
+    pub fn with_iterate<R>(
+        &mut self,
+        f: impl FnOnce(&P, &mut [f64], &mut [f64], &mut [f64], &mut [f64]) -> R,
+    ) -> R {
+        f(
+            &self.nlp,
+            &mut self.z,
+            &mut self.lam,
+            &mut self.mul,
+            &mut self.muu,
+        )
     }
     /// True when the next solve starts from the stored iterate.
     pub fn is_warm(&self) -> bool {

@@ -1,0 +1,206 @@
+//! The user-facing solver of one optimal-control model.
+//!
+//! ```ignore
+//! let mut s = OcpSolver::new(model, SqpSettings::default())?;
+//! s.set_initial_state(&x0)?;
+//! s.set_params(&p)?;
+//! s.set_obstacle(k, i, &[ox, oy, orad])?;      // k = 0..=N, i = 0..M-1
+//! let r = s.solve();
+//! if r.status.is_ok() { apply(s.input(0)); }
+//! s.shift_warm_start();                         // before the next control step
+//! ```
+//!
+//! The primal vector and the multipliers follow the canonical ordering of
+//! [`crate::transcription`]. Multipliers use the sign convention of [`crate::nlp`]: for
+//! `L = f - lambda' c - mu_l' (z - l) - mu_u' (u - z)`, inequality and bound multipliers are
+//! non-negative.
+
+use crate::model::{ModelLayout, OcpModel};
+use crate::nlp::Nlp;
+use crate::settings::SqpSettings;
+use crate::sqp::{ShapeError, SqpSolver};
+use crate::status::{InputError, SolveResult};
+use crate::transcription::{ModelError, OcpNlp};
+use thiserror::Error;
+
+/// Why a solver could not be set up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
+pub enum SetupError {
+    /// The model's declarations are inconsistent.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The transcribed NLP is inconsistent.
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+}
+
+/// SQP solver of one [`OcpModel`], with warm starting across calls.
+pub struct OcpSolver<M: OcpModel> {
+    sqp: SqpSolver<OcpNlp<M>>,
+    tmp: Vec<f64>,
+    mu_lower: Vec<f64>,
+    mu_upper: Vec<f64>,
+}
+
+impl<M: OcpModel> OcpSolver<M> {
+    /// Transcribes the model and allocates everything. Parameters start at zero.
+    pub fn new(model: M, settings: SqpSettings) -> Result<Self, SetupError> {
+        let nlp = OcpNlp::new(model)?;
+        let sqp = SqpSolver::new(nlp, settings)?;
+        let sh = sqp.shape();
+        let (n, m) = (sh.n, sh.m());
+        Ok(OcpSolver {
+            tmp: vec![0.0; n.max(m)],
+            mu_lower: vec![0.0; n],
+            mu_upper: vec![0.0; n],
+            sqp,
+        })
+    }
+
+    /// The model's layout.
+    pub fn layout(&self) -> &'static ModelLayout {
+        self.sqp.nlp().layout()
+    }
+    /// The transcribed NLP (offsets, structure, parameters).
+    pub fn nlp(&self) -> &OcpNlp<M> {
+        self.sqp.nlp()
+    }
+    /// The underlying SQP solver.
+    pub fn sqp(&self) -> &SqpSolver<OcpNlp<M>> {
+        &self.sqp
+    }
+    /// Number of NLP variables.
+    pub fn num_variables(&self) -> usize {
+        self.sqp.shape().n
+    }
+    /// Number of constraint rows (equalities then inequalities).
+    pub fn num_constraints(&self) -> usize {
+        self.sqp.shape().m()
+    }
+
+    /// Sets the initial state `x_init` (length nx).
+    pub fn set_initial_state(&mut self, x: &[f64]) -> Result<(), InputError> {
+        self.sqp.nlp_mut().set_initial_state(x)
+    }
+    /// Sets the global parameters (length np, order of `layout().params`).
+    pub fn set_params(&mut self, p: &[f64]) -> Result<(), InputError> {
+        self.sqp.nlp_mut().set_params(p)
+    }
+    /// Sets the per-stage parameters of stage `k = 0..=N`.
+    pub fn set_stage_params(&mut self, k: usize, s: &[f64]) -> Result<(), InputError> {
+        self.sqp.nlp_mut().set_stage_params(k, s)
+    }
+    /// Sets obstacle `i` at stage `k = 0..=N` (values in the order of `layout().obstacle_fields`).
+    pub fn set_obstacle(&mut self, k: usize, i: usize, o: &[f64]) -> Result<(), InputError> {
+        self.sqp.nlp_mut().set_obstacle(k, i, o)
+    }
+
+    /// Solves from the warm start (or from a rollout of the dynamics with zero inputs when there
+    /// is none). Invalid inputs give `SolveStatus::InvalidInput` with the offending entry.
+    pub fn solve(&mut self) -> SolveResult {
+        if let Some(e) = self.sqp.nlp().check_inputs() {
+            return SolveResult::invalid(e);
+        }
+        if self.sqp.is_warm() {
+            self.sqp.with_iterate(|nlp, z, _, _, _| {
+                let x0 = nlp.initial_state();
+                z[..x0.len()].copy_from_slice(x0);
+            });
+        }
+        let r = self.sqp.solve();
+        let sh = self.sqp.shape();
+        self.mu_lower.fill(0.0);
+        self.mu_upper.fill(0.0);
+        for (&i, &v) in sh
+            .lower_bounded
+            .iter()
+            .zip(self.sqp.lower_bound_multipliers())
+        {
+            self.mu_lower[i] = v;
+        }
+        for (&i, &v) in sh
+            .upper_bounded
+            .iter()
+            .zip(self.sqp.upper_bound_multipliers())
+        {
+            self.mu_upper[i] = v;
+        }
+        r
+    }
+
+    /// Input `u_k` of the current iterate (k = 0..N-1; an empty slice beyond).
+    pub fn input(&self, k: usize) -> &[f64] {
+        let lay = self.layout();
+        if k >= lay.horizon {
+            return &[];
+        }
+        let o = self.nlp().input_offset(k);
+        &self.sqp.primal()[o..o + lay.nu()]
+    }
+    /// State `x_k` of the current iterate (k = 0..=N; an empty slice beyond).
+    pub fn state(&self, k: usize) -> &[f64] {
+        let lay = self.layout();
+        if k > lay.horizon {
+            return &[];
+        }
+        let o = self.nlp().state_offset(k);
+        &self.sqp.primal()[o..o + lay.nx()]
+    }
+    /// The slack block `zeta` (empty without soft constraints).
+    pub fn slacks(&self) -> &[f64] {
+        &self.sqp.primal()[self.nlp().slack_offset()..]
+    }
+    /// The whole primal vector `z` in canonical order.
+    pub fn primal(&self) -> &[f64] {
+        self.sqp.primal()
+    }
+    /// Constraint multipliers in canonical row order.
+    pub fn multipliers(&self) -> &[f64] {
+        self.sqp.multipliers()
+    }
+    /// Lower-bound multipliers per variable (zero where a variable has no lower bound).
+    pub fn lower_bound_multipliers(&self) -> &[f64] {
+        &self.mu_lower
+    }
+    /// Upper-bound multipliers per variable (zero where a variable has no upper bound).
+    pub fn upper_bound_multipliers(&self) -> &[f64] {
+        &self.mu_upper
+    }
+
+    /// Shifts the stored iterate one stage forward (last stage duplicated), multipliers
+    /// included, for the next control step.
+    pub fn shift_warm_start(&mut self) {
+        let tmp = &mut self.tmp;
+        self.sqp.with_iterate(|nlp, z, lam, mul, muu| {
+            nlp.shift_primal(z, tmp);
+            nlp.shift_rows(lam, tmp);
+            nlp.shift_bounds(mul, muu, tmp);
+        });
+    }
+    /// Forgets the iterate: the next solve starts cold.
+    pub fn reset_warm_start(&mut self) {
+        self.sqp.reset_warm_start();
+    }
+    /// Replaces the warm start (primal in canonical order, optional constraint multipliers).
+    pub fn set_warm_start(&mut self, z: &[f64], lambda: Option<&[f64]>) -> Result<(), InputError> {
+        self.sqp.set_warm_start(z, lambda)
+    }
+
+    /// Evaluates the NLP at `z`: returns the objective and writes the constraints `c`
+    /// (length [`num_constraints`](Self::num_constraints)), with the current parameters.
+    pub fn evaluate(&mut self, z: &[f64], c: &mut [f64]) -> Result<f64, InputError> {
+        let (n, m) = (self.num_variables(), self.num_constraints());
+        for (what, len, want) in [("primal", z.len(), n), ("constraints", c.len(), m)] {
+            if len != want {
+                return Err(InputError::WrongLength {
+                    what,
+                    expected: want,
+                    got: len,
+                });
+            }
+        }
+        let nlp = self.sqp.nlp_mut();
+        nlp.constraints(z, c);
+        Ok(nlp.objective(z))
+    }
+}

@@ -1,0 +1,346 @@
+//! The OCP layer on the hand-written double-integrator controllers.
+
+mod common;
+
+use common::{crowd, set_crowd, step, Di, Kind, M, N};
+use ocp_runtime::{InputError, Nlp, OcpNlp, OcpSolver, SolveStatus, SqpMode, SqpSettings};
+
+fn solver(kind: Kind, settings: SqpSettings) -> OcpSolver<Di> {
+    OcpSolver::new(Di(kind), settings).unwrap()
+}
+
+fn scene(s: &mut OcpSolver<Di>, kind: Kind, x0: [f64; 4]) {
+    s.set_initial_state(&x0).unwrap();
+    s.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
+    set_crowd(s, &crowd(), 0.0, 0.2);
+}
+
+#[test]
+fn dimensions_follow_the_canonical_ordering() {
+    let s = solver(Kind::Ours, SqpSettings::default());
+    // z = 10 * (4 + 2) + 4 + 50 slacks.
+    assert_eq!(s.num_variables(), 6 * N + 4 + N * M);
+    // 44 equalities, 10 speed rows, 50 soft D-CBF rows, 5 D-GCBF rows.
+    assert_eq!(s.num_constraints(), 4 * (N + 1) + N + N * M + M);
+    let sh = s.sqp().shape();
+    assert_eq!(sh.m_eq, 4 * (N + 1));
+    // Input bounds (20 per side) and zeta >= 0 (50).
+    assert_eq!(sh.lower_bounded.len(), 2 * N + N * M);
+    assert_eq!(sh.upper_bounded.len(), 2 * N);
+    assert_eq!(s.nlp().slack_offset(), 6 * N + 4);
+}
+
+/// Central finite differences of the transcribed NLP against its analytic derivatives.
+#[test]
+fn derivatives_match_finite_differences() {
+    for kind in [Kind::Dc, Kind::Dcbf, Kind::Scmpc, Kind::Ours] {
+        let mut s = solver(kind, SqpSettings::default());
+        scene(&mut s, kind, [0.1, -0.2, 0.5, 0.3]);
+        let nlp: &mut OcpNlp<Di> = &mut unsafe_free_nlp(&s, kind);
+        let sh = nlp.shape().clone();
+        let (n, m) = (sh.n, sh.m());
+        let mut z = vec![0.0; n];
+        nlp.initial_guess(&mut z);
+        for (i, v) in z.iter_mut().enumerate() {
+            *v += 0.05 * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
+        }
+        let mut jac = vec![0.0; sh.jacobian.nnz()];
+        nlp.jacobian(&z, &mut jac);
+        let mut g = vec![0.0; n];
+        nlp.gradient(&z, &mut g);
+        let lam: Vec<f64> = (0..m)
+            .map(|r| ((r * 31 % 17) as f64) / 17.0 - 0.3)
+            .collect();
+        let mut hess = vec![0.0; sh.hessian.nnz()];
+        nlp.hessian(&z, 0.7, &lam, &mut hess);
+        let mut dense_j = vec![0.0; m * n];
+        for ((&r, &c), &v) in sh.jacobian.rows.iter().zip(&sh.jacobian.cols).zip(&jac) {
+            dense_j[r * n + c] = v;
+        }
+        let mut dense_h = vec![0.0; n * n];
+        for ((&r, &c), &v) in sh.hessian.rows.iter().zip(&sh.hessian.cols).zip(&hess) {
+            dense_h[r * n + c] = v;
+            dense_h[c * n + r] = v;
+        }
+        let eps = 1e-6;
+        let (mut cp, mut cm) = (vec![0.0; m], vec![0.0; m]);
+        let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
+        let (mut jp, mut jm) = (jac.clone(), jac.clone());
+        for j in 0..n {
+            let mut zp = z.clone();
+            let mut zm = z.clone();
+            zp[j] += eps;
+            zm[j] -= eps;
+            let fd = (nlp.objective(&zp) - nlp.objective(&zm)) / (2.0 * eps);
+            assert!(
+                (fd - g[j]).abs() < 1e-5,
+                "{kind:?} gradient {j}: {fd} vs {}",
+                g[j]
+            );
+            nlp.constraints(&zp, &mut cp);
+            nlp.constraints(&zm, &mut cm);
+            for r in 0..m {
+                let fd = (cp[r] - cm[r]) / (2.0 * eps);
+                assert!(
+                    (fd - dense_j[r * n + j]).abs() < 1e-5,
+                    "{kind:?} jacobian ({r},{j}): {fd} vs {}",
+                    dense_j[r * n + j]
+                );
+            }
+            // Hessian column j of 0.7 f - lam' c from differences of the gradients.
+            nlp.gradient(&zp, &mut gp);
+            nlp.gradient(&zm, &mut gm);
+            nlp.jacobian(&zp, &mut jp);
+            nlp.jacobian(&zm, &mut jm);
+            let mut col = vec![0.0; n];
+            for i in 0..n {
+                col[i] = 0.7 * (gp[i] - gm[i]) / (2.0 * eps);
+            }
+            for ((&r, &c), (a, b)) in sh
+                .jacobian
+                .rows
+                .iter()
+                .zip(&sh.jacobian.cols)
+                .zip(jp.iter().zip(&jm))
+            {
+                col[c] -= lam[r] * (a - b) / (2.0 * eps);
+            }
+            for i in 0..n {
+                assert!(
+                    (col[i] - dense_h[i * n + j]).abs() < 1e-4,
+                    "{kind:?} hessian ({i},{j}): {} vs {}",
+                    col[i],
+                    dense_h[i * n + j]
+                );
+            }
+        }
+    }
+}
+
+/// A fresh NLP carrying the same parameters as the solver's.
+fn unsafe_free_nlp(s: &OcpSolver<Di>, kind: Kind) -> OcpNlp<Di> {
+    let mut nlp = OcpNlp::new(Di(kind)).unwrap();
+    nlp.set_initial_state(s.nlp().initial_state()).unwrap();
+    nlp.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
+    let c = crowd();
+    for k in 0..=N {
+        for (i, w) in c.iter().enumerate() {
+            let t = k as f64 * 0.2;
+            nlp.set_obstacle(
+                k,
+                i,
+                &[w.pos[0] + w.vel[0] * t, w.pos[1] + w.vel[1] * t, w.radius],
+            )
+            .unwrap();
+        }
+    }
+    nlp
+}
+
+#[test]
+fn ocp_solutions_satisfy_kkt_and_model() {
+    for kind in [Kind::Dcbf, Kind::Ours, Kind::Dc, Kind::Scmpc] {
+        let mut s = solver(kind, SqpSettings::default());
+        scene(&mut s, kind, [0.0, 0.0, 0.5, 0.0]);
+        let r = s.solve();
+        assert_eq!(r.status, SolveStatus::Solved, "{kind:?}: {r:?}");
+        assert!(
+            r.kkt.stationarity < 1e-6 && r.kkt.feasibility < 1e-6,
+            "{r:?}"
+        );
+        // Independent checks: dynamics and bounds from the test's own model step.
+        for k in 0..N {
+            let next = step(s.state(k), s.input(k), 0.2);
+            for (a, b) in next.iter().zip(s.state(k + 1)) {
+                assert!((a - b).abs() < 1e-6);
+            }
+            assert!(s.input(k).iter().all(|u| u.abs() <= 1.0 + 1e-7));
+        }
+        // The plan moves toward the goal.
+        assert!(s.state(N)[0] > 0.5, "{kind:?} {:?}", s.state(N));
+        let c: Vec<f64> = {
+            let mut c = vec![0.0; s.num_constraints()];
+            let z = s.primal().to_vec();
+            let f = s.evaluate(&z, &mut c).unwrap();
+            assert!((f - r.objective).abs() < 1e-9 * f.abs().max(1.0));
+            c
+        };
+        let m_eq = s.sqp().shape().m_eq;
+        assert!(c[m_eq..].iter().all(|&v| v >= -1e-6));
+        assert!(s.multipliers()[m_eq..].iter().all(|&l| l >= -1e-8));
+        println!("{kind:?}: {r:?}");
+    }
+}
+
+/// Robot at 1 m/s straight at a human 0.3 m from contact: with gamma = 0.1 the first D-CBF
+/// row needs h(x_1) >= 0.27 but braking at a_max still loses 0.18 m, so h(x_1) <= 0.12.
+#[test]
+fn unsatisfiable_hard_cbf_is_infeasible_and_soft_is_solved() {
+    let setup = |kind: Kind| {
+        let mut s = solver(kind, SqpSettings::default());
+        s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
+        s.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
+        for k in 0..=N {
+            for i in 0..M {
+                // One human in the way, the others far off.
+                let o = if i == 0 {
+                    [0.9, 0.0, 0.3]
+                } else {
+                    [-20.0, 10.0 * i as f64, 0.3]
+                };
+                s.set_obstacle(k, i, &o).unwrap();
+            }
+        }
+        s
+    };
+    let mut hard = setup(Kind::Dcbf);
+    let r = hard.solve();
+    assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
+    assert!(r.kkt.feasibility > 1e-3);
+    // D-GCBF is hard too: h(x_1) >= 0.7 * 0.3 cannot hold either.
+    let mut ours = setup(Kind::Ours);
+    let r = ours.solve();
+    assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
+    let mut soft = setup(Kind::Scmpc);
+    let r = soft.solve();
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    assert!(soft.slacks().iter().any(|&z| z > 1e-3));
+    // The first row misses by at least 0.27 - 0.12 = 0.15; its slack covers it.
+    assert!(soft.slacks()[0] >= 0.15 - 1e-6, "{:?}", soft.slacks());
+}
+
+#[test]
+fn non_finite_inputs_are_invalid() {
+    let mut s = solver(Kind::Ours, SqpSettings::default());
+    scene(&mut s, Kind::Ours, [0.0; 4]);
+    let e = s.set_initial_state(&[0.0, 0.0, f64::NAN, 0.0]);
+    assert_eq!(
+        e,
+        Err(InputError::NonFinite {
+            what: "initial state",
+            index: 2
+        })
+    );
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::InvalidInput);
+    assert_eq!(r.input_error, e.err());
+    s.set_initial_state(&[0.0; 4]).unwrap();
+    assert_eq!(s.solve().status, SolveStatus::Solved);
+    let mut p = Di(Kind::Ours).params([6.0, 0.0], 0.1);
+    p[8] = f64::INFINITY;
+    assert!(s.set_params(&p).is_err());
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::InvalidInput);
+    assert!(matches!(
+        r.input_error,
+        Some(InputError::NonFinite {
+            what: "params",
+            index: 8
+        })
+    ));
+    assert!(matches!(
+        s.set_obstacle(3, 1, &[0.0, f64::NAN, 0.3]),
+        Err(InputError::NonFinite {
+            what: "obstacle",
+            index: 1
+        })
+    ));
+    assert!(matches!(
+        s.set_obstacle(N + 1, 0, &[0.0; 3]),
+        Err(InputError::OutOfRange { what: "stage", .. })
+    ));
+    assert!(matches!(
+        s.set_initial_state(&[0.0; 3]),
+        Err(InputError::WrongLength {
+            expected: 4,
+            got: 3,
+            ..
+        })
+    ));
+    // Crossed bounds (a_max < 0) are invalid too.
+    p[8] = -1.0;
+    s.set_params(&p).unwrap();
+    set_crowd(&mut s, &crowd(), 0.0, 0.2);
+    assert!(matches!(
+        s.solve().input_error,
+        Some(InputError::CrossedBounds { .. })
+    ));
+}
+
+/// Closed loop: returns (total SQP iterations, min distance margin, final x).
+fn closed_loop(kind: Kind, warm: bool, settings: SqpSettings, steps: usize) -> (usize, f64, f64) {
+    let mut s = solver(kind, settings);
+    let p = Di(kind).params([6.0, 0.0], 0.1);
+    s.set_params(&p).unwrap();
+    let people = crowd();
+    let mut x = [0.0, 0.0, 0.0, 0.0];
+    let (mut iters, mut margin) = (0, f64::INFINITY);
+    for t in 0..steps {
+        s.set_initial_state(&x).unwrap();
+        set_crowd(&mut s, &people, t as f64 * 0.2, 0.2);
+        if !warm {
+            s.reset_warm_start();
+        }
+        let r = s.solve();
+        assert!(r.status.is_ok(), "step {t}: {r:?}");
+        iters += r.sqp_iterations;
+        x = step(&x, s.input(0), 0.2);
+        let tn = (t + 1) as f64 * 0.2;
+        for w in &people {
+            let (dx, dy) = (
+                x[0] - w.pos[0] - w.vel[0] * tn,
+                x[1] - w.pos[1] - w.vel[1] * tn,
+            );
+            margin = margin.min((dx * dx + dy * dy).sqrt() - 0.3 - w.radius);
+        }
+        if warm {
+            s.shift_warm_start();
+        }
+    }
+    (iters, margin, x[0])
+}
+
+#[test]
+fn warm_start_cuts_iterations_in_closed_loop() {
+    let (warm, margin, x) = closed_loop(Kind::Ours, true, SqpSettings::default(), 20);
+    let (cold, _, _) = closed_loop(Kind::Ours, false, SqpSettings::default(), 20);
+    println!("warm {warm} cold {cold} margin {margin} x {x}");
+    assert!(warm < cold, "warm {warm} vs cold {cold}");
+    assert!(margin > 0.0, "collision: margin {margin}");
+    assert!(x > 1.0, "no progress: x = {x}");
+}
+
+#[test]
+fn rti_mode_runs_in_closed_loop() {
+    let st = SqpSettings::builder().mode(SqpMode::Rti).build().unwrap();
+    let (iters, margin, x) = closed_loop(Kind::Ours, true, st, 30);
+    assert_eq!(iters, 30);
+    assert!(margin > -0.05, "margin {margin}");
+    assert!(x > 1.0, "x = {x}");
+}
+
+#[test]
+fn settings_are_validated() {
+    let e = SqpSettings::builder().max_iter(0).build().unwrap_err();
+    assert_eq!(e.field, "max_iter");
+    let e = SqpSettings::builder()
+        .tol_stationarity(-1.0)
+        .build()
+        .unwrap_err();
+    assert_eq!(e.field, "tol_stationarity");
+    let e = SqpSettings::builder()
+        .tol_feasibility(f64::NAN)
+        .build()
+        .unwrap_err();
+    assert_eq!(e.field, "tol_feasibility");
+    let e = SqpSettings::builder().armijo(0.7).build().unwrap_err();
+    assert_eq!(e.field, "armijo");
+    let e = SqpSettings::builder().backtrack(1.0).build().unwrap_err();
+    assert_eq!(e.field, "backtrack");
+    let e = SqpSettings::builder()
+        .max_time(std::time::Duration::ZERO)
+        .build()
+        .unwrap_err();
+    assert_eq!(e.field, "max_time");
+    assert!(SqpSettings::builder().max_iter(5).tol(1e-7).build().is_ok());
+}

@@ -99,7 +99,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
             | Section::Bounds(k, _) => k,
             Section::Barrier(..) | Section::Safety(..) => continue,
         };
-        if seen.iter().any(|k| *k == key) {
+        if seen.contains(&key) {
             cx.error(key, format!("duplicate section `{key}`"));
         } else {
             seen.push(key);
@@ -183,7 +183,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         };
         let what = format!("barrier `{name}`");
         let lowered = cost(&cx, &mut g, scope(Context::Barrier, &what), name, b);
-        if barrier_idents.iter().any(|n| *n == name) {
+        if barrier_idents.contains(&name) {
             cx.error(name, format!("duplicate barrier `{name}`"));
             continue;
         }
@@ -307,12 +307,15 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
     };
     let declare = |d: &mut Decls, name: &Ident, sym: Sym| {
         let s = name.to_string();
-        if d.syms.contains_key(&s) {
-            cx.error(name, format!("duplicate declaration of `{s}`"));
-            false
-        } else {
-            d.syms.insert(s, sym);
-            true
+        match d.syms.entry(s) {
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(sym);
+                true
+            }
+            std::collections::hash_map::Entry::Occupied(e) => {
+                cx.error(name, format!("duplicate declaration of `{}`", e.key()));
+                false
+            }
         }
     };
     for s in sections {

@@ -255,7 +255,8 @@ fn consts(m: &Model) -> TokenStream {
     let mut out = TokenStream::new();
     let mut seen: Vec<String> = Vec::new();
     let mut push = |out: &mut TokenStream, name: String, value: usize, doc: String| {
-        if seen.contains(&name) {
+        // Raw identifiers (`r#type`) have no plain constant name; they get none.
+        if seen.contains(&name) || name.contains('#') {
             return;
         }
         let id = format_ident!("{}", name);

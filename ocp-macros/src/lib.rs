@@ -152,3 +152,58 @@ fn expand(input: proc_macro2::TokenStream) -> proc_macro2::TokenStream {
         Err((header, e)) => emit::fallback(Some(&header), e),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use proc_macro2::TokenTree;
+
+    fn idents(ts: proc_macro2::TokenStream, out: &mut Vec<String>) {
+        for t in ts {
+            match t {
+                TokenTree::Ident(i) => out.push(i.to_string()),
+                TokenTree::Group(g) => idents(g.stream(), out),
+                _ => {}
+            }
+        }
+    }
+
+    #[test]
+    fn emitted_code_is_straight_line() {
+        let spec: proc_macro2::TokenStream = quote::quote! {
+            pub struct Uni;
+            horizon = 10;
+            states { px, py, theta }
+            inputs { v, omega }
+            params { dt, r }
+            obstacles[3] { ox, oy }
+            dynamics {
+                px = px + dt * v * theta.cos();
+                py = py + dt * v * theta.sin();
+                theta = theta + dt * omega;
+            }
+            stage_cost { px * px + py * py + v * v + omega * omega }
+            barrier h { ((px - ox).powi(2) + (py - oy).powi(2)).sqrt() - r }
+            distance(h);
+        };
+        let out = super::expand(spec);
+        let mut names = Vec::new();
+        idents(out, &mut names);
+        // The only `for` is the one of `impl OcpModel for Uni`.
+        assert_eq!(names.iter().filter(|n| *n == "for").count(), 1);
+        for banned in [
+            "while",
+            "loop",
+            "Vec",
+            "vec",
+            "Box",
+            "String",
+            "compile_error",
+        ] {
+            assert!(
+                !names.iter().any(|n| n == banned),
+                "emitted code uses `{banned}`"
+            );
+        }
+        assert!(names.iter().any(|n| n == "OcpModel"));
+    }
+}

@@ -49,6 +49,8 @@ pub struct Scope<'a> {
     pub what: String,
 }
 
+/// Largest `powi` exponent magnitude (keeps derivative exponents far from overflow).
+const MAX_POWI: i32 = 1 << 16;
 const SUPPORTED: &str = "sqrt, exp, ln, sin, cos, tan, tanh, atan2, hypot, powi, powf";
 const NON_SMOOTH: &[&str] = &[
     "abs",
@@ -254,8 +256,11 @@ impl Scope<'_> {
         }
         if f == "powi" {
             let a = self.lower(cx, g, args[0]);
-            let Some(n) = int_literal(args[1]) else {
-                return cx.none(args[1], "the exponent of `powi` must be an integer literal");
+            let Some(n) = int_literal(args[1]).filter(|n| n.abs() <= MAX_POWI) else {
+                return cx.none(
+                    args[1],
+                    format!("the exponent of `powi` must be an integer literal in -{MAX_POWI}..={MAX_POWI}"),
+                );
             };
             return Some(g.powi(a?, n));
         }

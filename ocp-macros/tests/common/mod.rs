@@ -77,6 +77,7 @@ fn args<'a>(x: &'a [f64], u: &'a [f64], pt: &'a Point) -> StageArgs<'a> {
     }
 }
 
+#[allow(clippy::needless_range_loop)]
 /// AD oracle at one point: values, dense Jacobian, dense weighted Hessian (full matrix).
 fn ad(oracle: Oracle, pt: &Point, w: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let z0: Vec<f64> = pt.x.iter().chain(&pt.u).copied().collect();

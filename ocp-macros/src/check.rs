@@ -252,10 +252,17 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
     let names: Vec<&str> = barriers.iter().map(|(n, _)| n.as_str()).collect();
     let mut safeties = Vec::new();
     for s in &sections {
-        let Section::Safety(key, args) = s else {
+        let Section::Safety(key, args, parens) = s else {
             continue;
         };
-        if let Some(sf) = safety(&cx, &decls.syms, key, args, &names, &degrees, horizon) {
+        if let Some(sf) = safety(
+            &cx,
+            &decls.syms,
+            (key, args, *parens),
+            &names,
+            &degrees,
+            horizon,
+        ) {
             safeties.push(sf);
         }
     }

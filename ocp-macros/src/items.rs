@@ -136,12 +136,12 @@ pub fn bound(cx: &Ctxt, syms: &Symbols, name: &Ident, e: &Expr) -> Option<(bool,
     ))
 }
 
-/// One safety line such as `soft_dcbf(h, gamma, alpha, norm = l2sq)`.
+/// One safety line such as `soft_dcbf(h, gamma, alpha, norm = l2sq)`: its keyword, arguments
+/// and the span of its parentheses.
 pub fn safety(
     cx: &Ctxt,
     syms: &Symbols,
-    key: &Ident,
-    args: &[Expr],
+    (key, args, parens): (&Ident, &[Expr], proc_macro2::Span),
     barriers: &[&str],
     degrees: &[usize],
     horizon: usize,
@@ -157,10 +157,13 @@ pub fn safety(
         ),
         _ => (2, Some("degree"), "gcbf(barrier, eta[, degree = d])"),
     };
-    let whole = match args.last() {
-        Some(last) => quote::quote!(#key #last),
-        None => quote::quote!(#key),
-    };
+    // `key` followed by a token spanning the parentheses: errors cover the whole line.
+    let mut group = proc_macro2::Group::new(
+        proc_macro2::Delimiter::Parenthesis,
+        proc_macro2::TokenStream::new(),
+    );
+    group.set_span(parens);
+    let whole = quote::quote!(#key #group);
     let pos: Vec<&Expr> = args
         .iter()
         .filter(|a| !matches!(a, Expr::Assign(_)))

@@ -62,8 +62,8 @@ pub enum Section {
     Bounds(Ident, Vec<(Ident, Expr)>),
     /// `barrier name { .. }` (the name is kept).
     Barrier(Ident, Block),
-    /// `distance(..);`, `dcbf(..);`, `soft_dcbf(..);`, `gcbf(..);`
-    Safety(Ident, Vec<Expr>),
+    /// `distance(..);`, `dcbf(..);`, `soft_dcbf(..);`, `gcbf(..);` with the span of the parens.
+    Safety(Ident, Vec<Expr>, proc_macro2::Span),
 }
 
 impl Parse for Header {
@@ -168,10 +168,10 @@ impl Parse for Section {
             }
             "distance" | "dcbf" | "soft_dcbf" | "gcbf" => {
                 let content;
-                parenthesized!(content in input);
+                let paren = parenthesized!(content in input);
                 let args = Punctuated::<Expr, Token![,]>::parse_terminated(&content)?;
                 input.parse::<Token![;]>()?;
-                Section::Safety(key, args.into_iter().collect())
+                Section::Safety(key, args.into_iter().collect(), paren.span.join())
             }
             other => {
                 return Err(syn::Error::new(

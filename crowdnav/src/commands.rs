@@ -78,7 +78,7 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
 
     print!("{}", report::format_table(&results));
     println!(
-        "{} rows x {cases} cases in {wall:.1} s with {jobs} jobs; wrote {}/cases.jsonl and summary.csv",
+        "{} rows x {cases} cases in {wall:.3} s with {jobs} jobs; wrote {}/cases.jsonl and summary.csv",
         rows.len(),
         out.display()
     );

@@ -116,7 +116,7 @@ fn orca_line(agent: &Agent, other: &Neighbor, params: &Params) -> Line {
         if dot_product1 < 0.0 && dot_product1 * dot_product1 > combined_radius_sq * w_length_sq {
             // Project on the cutoff circle.
             let w_length = w_length_sq.sqrt();
-            let unit_w = w.div(w_length);
+            let unit_w = w / w_length;
             direction = V2::new(unit_w.y, -unit_w.x);
             u = (combined_radius * inv_time_horizon - w_length) * unit_w;
         } else {
@@ -127,14 +127,12 @@ fn orca_line(agent: &Agent, other: &Neighbor, params: &Params) -> Line {
                 V2::new(
                     rp.x * leg - rp.y * combined_radius,
                     rp.x * combined_radius + rp.y * leg,
-                )
-                .div(dist_sq)
+                ) / dist_sq
             } else {
-                (-V2::new(
+                -V2::new(
                     rp.x * leg + rp.y * combined_radius,
                     -rp.x * combined_radius + rp.y * leg,
-                ))
-                .div(dist_sq)
+                ) / dist_sq
             };
             let dot_product2 = relative_velocity.dot(direction);
             u = dot_product2 * direction - relative_velocity;
@@ -144,7 +142,7 @@ fn orca_line(agent: &Agent, other: &Neighbor, params: &Params) -> Line {
         let inv_time_step = 1.0f32 / params.time_step;
         let w = relative_velocity - inv_time_step * relative_position;
         let w_length = w.abs();
-        let unit_w = w.div(w_length);
+        let unit_w = w / w_length;
         direction = V2::new(unit_w.y, -unit_w.x);
         u = (combined_radius * inv_time_step - w_length) * unit_w;
     }

@@ -39,7 +39,10 @@ fn assert_one_line_error(args: &[&str], needle: &str) {
 
 #[test]
 fn unknown_controller() {
-    assert_one_line_error(&["run", "--controller", "PID", "--case", "0"], "unknown controller");
+    assert_one_line_error(
+        &["run", "--controller", "PID", "--case", "0"],
+        "unknown controller",
+    );
     assert_one_line_error(
         &["table", "--controllers", "ORCA,PID", "--cases", "1"],
         "unknown controller",
@@ -50,7 +53,15 @@ fn unknown_controller() {
 fn non_positive_time_step() {
     for dt in ["0", "-0.2", "nan"] {
         assert_one_line_error(
-            &["run", "--controller", "ORCA", "--case", "0", "--time-step", dt],
+            &[
+                "run",
+                "--controller",
+                "ORCA",
+                "--case",
+                "0",
+                "--time-step",
+                dt,
+            ],
             "time-step",
         );
     }
@@ -58,14 +69,36 @@ fn non_positive_time_step() {
 
 #[test]
 fn negative_counts() {
-    assert_one_line_error(&["table", "--controllers", "ORCA", "--cases", "-5"], "--cases");
-    assert_one_line_error(&["table", "--controllers", "ORCA", "--cases", "0"], "--cases");
     assert_one_line_error(
-        &["table", "--controllers", "ORCA", "--cases", "2", "--jobs", "-1"],
+        &["table", "--controllers", "ORCA", "--cases", "-5"],
+        "--cases",
+    );
+    assert_one_line_error(
+        &["table", "--controllers", "ORCA", "--cases", "0"],
+        "--cases",
+    );
+    assert_one_line_error(
+        &[
+            "table",
+            "--controllers",
+            "ORCA",
+            "--cases",
+            "2",
+            "--jobs",
+            "-1",
+        ],
         "--jobs",
     );
     assert_one_line_error(
-        &["run", "--controller", "ORCA", "--case", "0", "--humans", "-1"],
+        &[
+            "run",
+            "--controller",
+            "ORCA",
+            "--case",
+            "0",
+            "--humans",
+            "-1",
+        ],
         "--humans",
     );
 }
@@ -74,9 +107,18 @@ fn negative_counts() {
 fn case_out_of_range() {
     assert_one_line_error(&["run", "--controller", "ORCA", "--case", "500"], "--case");
     assert_one_line_error(&["run", "--controller", "ORCA", "--case", "-1"], "--case");
-    assert_one_line_error(&["table", "--controllers", "ORCA", "--cases", "501"], "--cases");
-    assert_one_line_error(&["plot", "--case", "500", "--controllers", "ORCA"], "--case");
-    assert_one_line_error(&["animate", "--case", "999", "--controllers", "ORCA"], "--case");
+    assert_one_line_error(
+        &["table", "--controllers", "ORCA", "--cases", "501"],
+        "--cases",
+    );
+    assert_one_line_error(
+        &["plot", "--case", "500", "--controllers", "ORCA"],
+        "--case",
+    );
+    assert_one_line_error(
+        &["animate", "--case", "999", "--controllers", "ORCA"],
+        "--case",
+    );
 }
 
 #[test]
@@ -87,7 +129,15 @@ fn unwritable_output_dir() {
     let out = file.join("sub");
     let out = out.to_str().expect("utf-8 path");
     assert_one_line_error(
-        &["table", "--controllers", "ORCA", "--cases", "2", "--out", out],
+        &[
+            "table",
+            "--controllers",
+            "ORCA",
+            "--cases",
+            "2",
+            "--out",
+            out,
+        ],
         "cannot write",
     );
     assert_one_line_error(
@@ -104,12 +154,28 @@ fn gamma_outside_unit_interval() {
             "gamma",
         );
         assert_one_line_error(
-            &["table", "--controllers", "Ours", "--gammas", g, "--cases", "1"],
+            &[
+                "table",
+                "--controllers",
+                "Ours",
+                "--gammas",
+                g,
+                "--cases",
+                "1",
+            ],
             "gamma",
         );
     }
     assert_one_line_error(
-        &["run", "--controller", "ORCA", "--gamma", "0.1", "--case", "0"],
+        &[
+            "run",
+            "--controller",
+            "ORCA",
+            "--gamma",
+            "0.1",
+            "--case",
+            "0",
+        ],
         "gamma",
     );
 }

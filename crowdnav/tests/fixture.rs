@@ -49,17 +49,13 @@ fn cases_0_to_2_match_crowdnav_step_by_step() {
         );
         for (k, (snap, want)) in result.trajectory.iter().zip(states).enumerate() {
             let want = want.as_array().expect("agents");
-            for j in 0..5 {
-                close(
-                    snap.robot[j],
-                    &want[0][j],
-                    &format!("case {case} step {k} robot {j}"),
-                );
+            for (j, x) in snap.robot.iter().enumerate() {
+                close(*x, &want[0][j], &format!("case {case} step {k} robot {j}"));
             }
             for (i, h) in snap.humans.iter().enumerate() {
-                for j in 0..4 {
+                for (j, x) in h.iter().enumerate() {
                     close(
-                        h[j],
+                        *x,
                         &want[i + 1][j],
                         &format!("case {case} step {k} human {i} {j}"),
                     );

@@ -4,7 +4,7 @@
 //! `x1*x2 + y1*y2`, a division by a scalar multiplies by its reciprocal, and Rust never fuses a
 //! multiply and an add on its own.
 
-use std::ops::{Add, Mul, Neg, Sub};
+use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// A 2-D vector of `f32`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -46,15 +46,9 @@ impl V2 {
         self.abs_sq().sqrt()
     }
 
-    /// Division by a scalar as RVO2 computes it: multiplication by `1 / s`.
-    pub fn div(self, s: f32) -> V2 {
-        let inv = 1.0f32 / s;
-        V2::new(self.x * inv, self.y * inv)
-    }
-
     /// Unit vector `v / |v|`.
     pub fn normalize(self) -> V2 {
-        self.div(self.abs())
+        self / self.abs()
     }
 }
 
@@ -84,6 +78,15 @@ impl Neg for V2 {
     }
 }
 
+/// Division by a scalar as RVO2 computes it: multiplication by `1 / s`.
+impl Div<f32> for V2 {
+    type Output = V2;
+    fn div(self, s: f32) -> V2 {
+        let inv = 1.0f32 / s;
+        V2::new(self.x * inv, self.y * inv)
+    }
+}
+
 impl Mul<V2> for f32 {
     type Output = V2;
     fn mul(self, v: V2) -> V2 {
@@ -100,7 +103,7 @@ mod tests {
         let v = V2::new(1.0, 7.0);
         let s = 3.0f32;
         let inv = 1.0f32 / s;
-        assert_eq!(v.div(s), V2::new(1.0 * inv, 7.0 * inv));
+        assert_eq!(v / s, V2::new(1.0 * inv, 7.0 * inv));
         // 7/3 and 7*(1/3) differ in f32, so the convention is observable.
         assert_ne!(7.0f32 / s, 7.0f32 * inv);
     }

@@ -1,38 +1,82 @@
 //! Block-wise convexification of a lower-triangular Hessian.
 //!
 //! Each block of [`NlpShape::blocks`] (in an OCP: one stage's `(x_k, u_k)`, the terminal state,
-//! each slack) is gathered into a dense symmetric matrix. If `B - delta I` has a Cholesky
+//! each slack), or rather each connected component of the Hessian's sparsity graph inside a
+//! block, is gathered into a dense symmetric matrix `B`. If `B - delta I` has a Cholesky
 //! factor the block is kept as it is; otherwise its eigen-decomposition `B = V diag(l) V'` is
 //! computed with cyclic Jacobi rotations and the block is replaced by `V diag(max(l, delta)) V'`.
-//! The result is the upper triangle of every block, written into the QP Hessian in the
+//! The result is the upper triangle of every component, written into the QP Hessian in the
 //! compressed-column order of [`Convexifier::upper_pattern`]. All buffers are allocated once.
 
-use crate::nlp::NlpShape;
+use crate::nlp::{NlpShape, SparsityPattern};
 
 /// Preallocated state of the block convexification.
+///
+/// Each block is first split into the connected components of the Hessian's sparsity graph
+/// restricted to it. A block is block-diagonal over its components (after a permutation), so
+/// its eigen-decomposition is the union of theirs: clipping component by component gives
+/// exactly the clipped block, with a sparser QP Hessian.
 #[derive(Clone, Debug)]
 pub struct Convexifier {
-    /// `(start, size, dense offset)` of each block.
-    blocks: Vec<(usize, usize, usize)>,
+    /// `(first member, size, dense offset)` of each component; members in `members`.
+    comps: Vec<(usize, usize, usize)>,
+    /// Variable indices of all components, component after component, increasing within one.
+    members: Vec<usize>,
     /// For each Hessian value: offsets of `(r, c)` and `(c, r)` in the dense storage.
     targets: Vec<(usize, usize)>,
+    /// For each upper-triangular pair of each component (in iteration order), its position in
+    /// the compressed-column QP Hessian.
+    out_pos: Vec<usize>,
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
     dense: Vec<f64>,
     work: Vec<f64>,
     vecs: Vec<f64>,
-    max_size: usize,
 }
 
 impl Convexifier {
     /// Prepares the buffers for a validated shape.
     pub fn new(shape: &NlpShape) -> Self {
-        let mut blocks = Vec::with_capacity(shape.blocks.len());
+        let n = shape.n;
+        // Union-find over Hessian entries (all inside blocks).
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn find(p: &mut [usize], mut i: usize) -> usize {
+            while p[i] != i {
+                p[i] = p[p[i]];
+                i = p[i];
+            }
+            i
+        }
+        for (&r, &c) in shape.hessian.rows.iter().zip(&shape.hessian.cols) {
+            let (a, b) = (find(&mut parent, r), find(&mut parent, c));
+            if a != b {
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+        let mut comp_of = vec![usize::MAX; n];
+        let mut lists: Vec<Vec<usize>> = Vec::new();
+        for i in 0..n {
+            let root = find(&mut parent, i);
+            if comp_of[root] == usize::MAX {
+                comp_of[root] = lists.len();
+                lists.push(Vec::new());
+            }
+            comp_of[i] = comp_of[root];
+            lists[comp_of[i]].push(i);
+        }
+        let mut comps = Vec::with_capacity(lists.len());
+        let mut members = Vec::with_capacity(n);
+        let mut local = vec![0usize; n];
         let mut off = 0;
         let mut max_size = 0;
-        for b in &shape.blocks {
-            let s = b.end - b.start;
-            blocks.push((b.start, s, off));
-            off += s * s;
-            max_size = max_size.max(s);
+        for l in &lists {
+            comps.push((members.len(), l.len(), off));
+            for (k, &v) in l.iter().enumerate() {
+                local[v] = k;
+            }
+            members.extend_from_slice(l);
+            off += l.len() * l.len();
+            max_size = max_size.max(l.len());
         }
         let targets = shape
             .hessian
@@ -40,49 +84,60 @@ impl Convexifier {
             .iter()
             .zip(&shape.hessian.cols)
             .map(|(&r, &c)| {
-                let (start, s, o) = blocks[shape.block_of(c)];
-                let (i, j) = (r - start, c - start);
+                let (_, s, o) = comps[comp_of[c]];
+                let (i, j) = (local[r], local[c]);
                 (o + i * s + j, o + j * s + i)
             })
             .collect();
+        // Upper-triangular pairs (row <= col) of every component, in iteration order.
+        let mut pairs = Vec::new();
+        for &(first, s, _) in &comps {
+            let mem = &members[first..first + s];
+            for j in 0..s {
+                for i in 0..=j {
+                    pairs.push((mem[i], mem[j]));
+                }
+            }
+        }
+        let (pat, out_pos) = SparsityPattern::from_coords(n, n, &pairs);
+        let mut colptr = vec![0usize; n + 1];
+        for &c in &pat.cols {
+            colptr[c + 1] += 1;
+        }
+        for j in 0..n {
+            colptr[j + 1] += colptr[j];
+        }
         Convexifier {
-            blocks,
+            comps,
+            members,
             targets,
+            out_pos,
+            colptr,
+            rowval: pat.rows,
             dense: vec![0.0; off],
             work: vec![0.0; max_size * max_size],
             vecs: vec![0.0; max_size * max_size],
-            max_size,
         }
     }
 
-    /// Number of upper-triangular entries of the block-diagonal QP Hessian.
+    /// Number of upper-triangular entries of the QP Hessian.
     pub fn upper_nnz(&self) -> usize {
-        self.blocks.iter().map(|&(_, s, _)| s * (s + 1) / 2).sum()
+        self.rowval.len()
     }
 
     /// Compressed-column pattern `(column pointers, row indices)` of the upper triangle of the
-    /// block-diagonal matrix, with `extra` further empty columns.
+    /// QP Hessian, with `extra` further empty columns.
     pub fn upper_pattern(&self, extra: usize) -> (Vec<usize>, Vec<usize>) {
-        let mut colptr = vec![0];
-        let mut rowval = Vec::with_capacity(self.upper_nnz());
-        for &(start, s, _) in &self.blocks {
-            for j in 0..s {
-                for i in 0..=j {
-                    rowval.push(start + i);
-                }
-                colptr.push(rowval.len());
-            }
-        }
-        for _ in 0..extra {
-            colptr.push(rowval.len());
-        }
-        (colptr, rowval)
+        let mut colptr = self.colptr.clone();
+        let last = *colptr.last().unwrap_or(&0);
+        colptr.extend(std::iter::repeat_n(last, extra));
+        (colptr, self.rowval.clone())
     }
 
     /// Convexifies `hess` (values of the shape's lower-triangular pattern) into `out`
-    /// (values of [`upper_pattern`](Self::upper_pattern)). Returns the number of blocks that
-    /// needed clipping.
-    pub fn convexify(&mut self, hess: &[f64], delta: f64, out: &mut [f64]) -> usize {
+    /// (values of [`upper_pattern`](Self::upper_pattern)). Returns the number of components
+    /// that needed clipping.
+    pub fn convexify(&mut self, hess: &[f64], delta: f64, mirror: bool, out: &mut [f64]) -> usize {
         self.dense.fill(0.0);
         for (&(a, b), &v) in self.targets.iter().zip(hess) {
             self.dense[a] = v;
@@ -90,21 +145,21 @@ impl Convexifier {
         }
         let mut clipped = 0;
         let mut pos = 0;
-        for bi in 0..self.blocks.len() {
-            let (_, s, o) = self.blocks[bi];
+        for ci in 0..self.comps.len() {
+            let (_, s, o) = self.comps[ci];
             let block = &mut self.dense[o..o + s * s];
             if !cholesky_ok(block, s, delta, &mut self.work) {
-                clip(block, s, delta, &mut self.work, &mut self.vecs);
+                clip(block, s, delta, mirror, &mut self.work, &mut self.vecs);
                 clipped += 1;
             }
             for j in 0..s {
                 for i in 0..=j {
-                    out[pos] = block[i * s + j];
+                    out[self.out_pos[pos]] = block[i * s + j];
                     pos += 1;
                 }
             }
         }
-        debug_assert!(self.max_size * self.max_size <= self.work.len());
+        let _ = &self.members;
         clipped
     }
 }
@@ -131,8 +186,9 @@ fn cholesky_ok(b: &[f64], s: usize, delta: f64, l: &mut [f64]) -> bool {
     true
 }
 
-/// Replaces the symmetric block by `V diag(max(l, delta)) V'` (cyclic Jacobi).
-fn clip(b: &mut [f64], s: usize, delta: f64, a: &mut [f64], v: &mut [f64]) {
+/// Replaces the symmetric block by `V diag(max(l, delta)) V'` (or `max(|l|, delta)` when
+/// `mirror`), from cyclic Jacobi rotations.
+fn clip(b: &mut [f64], s: usize, delta: f64, mirror: bool, a: &mut [f64], v: &mut [f64]) {
     let a = &mut a[..s * s];
     let v = &mut v[..s * s];
     a.copy_from_slice(b);
@@ -183,11 +239,15 @@ fn clip(b: &mut [f64], s: usize, delta: f64, a: &mut [f64], v: &mut [f64]) {
             }
         }
     }
+    for k in 0..s {
+        let l = a[k * s + k];
+        a[k * s + k] = if mirror { l.abs() } else { l }.max(delta);
+    }
     for i in 0..s {
         for j in 0..s {
             let mut acc = 0.0;
             for k in 0..s {
-                acc += v[i * s + k] * a[k * s + k].max(delta) * v[j * s + k];
+                acc += v[i * s + k] * a[k * s + k] * v[j * s + k];
             }
             b[i * s + j] = acc;
         }
@@ -204,10 +264,16 @@ mod tests {
         let mut b = vec![1.0, 2.0, 2.0, 1.0];
         let mut a = vec![0.0; 4];
         let mut v = vec![0.0; 4];
-        clip(&mut b, 2, 0.0, &mut a, &mut v);
+        clip(&mut b, 2, 0.0, false, &mut a, &mut v);
         // Clipping -1 to 0 leaves 3 * (1,1)(1,1)'/2.
         for x in &b {
             assert!((x - 1.5).abs() < 1e-12, "{b:?}");
+        }
+        // Mirroring -1 to 1 gives 3 P1 + 1 P2 = [[2, 1], [1, 2]].
+        let mut b = vec![1.0, 2.0, 2.0, 1.0];
+        clip(&mut b, 2, 0.0, true, &mut a, &mut v);
+        for (x, want) in b.iter().zip([2.0, 1.0, 1.0, 2.0]) {
+            assert!((x - want).abs() < 1e-12, "{b:?}");
         }
         assert!(!cholesky_ok(&[1.0, 2.0, 2.0, 1.0], 2, 0.0, &mut a));
         assert!(cholesky_ok(&[2.0, 1.0, 1.0, 2.0], 2, 0.0, &mut a));

@@ -28,7 +28,9 @@ pub use model::{
 };
 pub use nlp::{Nlp, NlpShape, SparsityPattern};
 pub use qp::{QpBackend, QpStatus, QpStructure};
-pub use settings::{HessianMode, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder};
+pub use settings::{
+    EigenvalueFix, HessianMode, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder,
+};
 pub use solver::{OcpSolver, SetupError};
 pub use sqp::{ShapeError, SqpSolver};
 pub use status::{InputError, KktResiduals, SolveResult, SolveStatus};

@@ -15,6 +15,17 @@ pub enum HessianMode {
     GaussNewton,
 }
 
+/// How negative eigenvalues of a Hessian block are replaced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum EigenvalueFix {
+    /// `max(l, min_eigenvalue)`: negative curvature is removed.
+    #[default]
+    Clip,
+    /// `max(|l|, min_eigenvalue)`: negative curvature is mirrored, which keeps steps short
+    /// along directions of strong constraint curvature.
+    Mirror,
+}
+
 /// Which iteration scheme [`crate::SqpSolver::solve`] runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SqpMode {
@@ -52,8 +63,10 @@ pub struct SqpSettings {
     pub hessian: HessianMode,
     /// Full SQP or real-time iteration.
     pub mode: SqpMode,
-    /// Lower clip of the eigenvalues of each Hessian block.
+    /// Smallest eigenvalue kept in each Hessian block.
     pub min_eigenvalue: f64,
+    /// Replacement of negative eigenvalues.
+    pub eigenvalue_fix: EigenvalueFix,
     /// Initial weight of the l1 exact-penalty merit function.
     pub penalty_init: f64,
     /// The penalty is kept at least `penalty_margin * max |lambda|`.
@@ -64,6 +77,8 @@ pub struct SqpSettings {
     pub backtrack: f64,
     /// Smallest step length tried before the line search gives up.
     pub min_step: f64,
+    /// Try a second-order correction when a full step is rejected.
+    pub second_order_correction: bool,
     /// Initial weight of the elastic variables when a QP is infeasible.
     pub elastic_penalty: f64,
     /// Largest weight of the elastic variables.
@@ -88,12 +103,14 @@ impl Default for SqpSettings {
             tol_complementarity: 1e-6,
             hessian: HessianMode::Exact,
             mode: SqpMode::Full,
-            min_eigenvalue: 1e-8,
+            min_eigenvalue: 1e-4,
+            eigenvalue_fix: EigenvalueFix::Clip,
             penalty_init: 10.0,
             penalty_margin: 1.1,
             armijo: 1e-4,
             backtrack: 0.5,
             min_step: 1e-6,
+            second_order_correction: true,
             elastic_penalty: 1e3,
             elastic_penalty_max: 1e8,
             qp_max_iter: 100,
@@ -194,6 +211,8 @@ impl SqpSettingsBuilder {
         mode: SqpMode,
         /// See [`SqpSettings::min_eigenvalue`].
         min_eigenvalue: f64,
+        /// See [`SqpSettings::eigenvalue_fix`].
+        eigenvalue_fix: EigenvalueFix,
         /// See [`SqpSettings::penalty_init`].
         penalty_init: f64,
         /// See [`SqpSettings::penalty_margin`].
@@ -204,6 +223,8 @@ impl SqpSettingsBuilder {
         backtrack: f64,
         /// See [`SqpSettings::min_step`].
         min_step: f64,
+        /// See [`SqpSettings::second_order_correction`].
+        second_order_correction: bool,
         /// See [`SqpSettings::elastic_penalty`].
         elastic_penalty: f64,
         /// See [`SqpSettings::elastic_penalty_max`].

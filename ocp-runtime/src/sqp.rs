@@ -22,7 +22,7 @@ use crate::clarabel_qp::ClarabelQp;
 use crate::convexify::Convexifier;
 use crate::nlp::{Nlp, NlpShape};
 use crate::qp::{QpAssembly, QpBackend, QpStatus};
-use crate::settings::{HessianMode, SqpMode, SqpSettings};
+use crate::settings::{EigenvalueFix, HessianMode, SqpMode, SqpSettings};
 use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
 use std::time::Instant;
 use thiserror::Error;
@@ -58,6 +58,7 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     d: Vec<f64>,
     zeros: Vec<f64>,
     r: Vec<f64>,
+    bs: Vec<f64>,
     f: f64,
     warm: bool,
 }
@@ -94,6 +95,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             d: vec![0.0; n],
             zeros: vec![0.0; m],
             r: vec![0.0; n],
+            bs: vec![0.0; m + nl + nu],
             f: f64::INFINITY,
             warm: false,
             shape,
@@ -207,6 +209,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             sqp_iterations: 0,
             qp_iterations: 0,
             elastic_iterations: 0,
+            soc_iterations: 0,
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Default::default(),
@@ -260,8 +263,9 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 res.status = SolveStatus::NumericalError;
                 return res;
             }
+            let mirror = st.eigenvalue_fix == EigenvalueFix::Mirror;
             self.conv
-                .convexify(&self.hess, st.min_eigenvalue, &mut self.pv);
+                .convexify(&self.hess, st.min_eigenvalue, mirror, &mut self.pv);
             // QP, elastic if needed.
             self.asm
                 .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
@@ -340,18 +344,32 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             let gd: f64 = self.g.iter().zip(&self.d).map(|(a, b)| a * b).sum();
             let dd = (gd + nu * (theta_lin - theta)).min(0.0);
             let mut alpha = 1.0;
+            let slack = 1e-14 * phi0.abs().max(1.0);
             let accepted = loop {
                 for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(&self.d) {
                     *t = z + alpha * d;
                 }
                 let ft = self.nlp.objective(&self.zt);
                 self.nlp.constraints(&self.zt, &mut self.ct);
-                if ft.is_finite() && all_finite(&self.ct) {
+                let finite = ft.is_finite() && all_finite(&self.ct);
+                if finite {
                     let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
-                    let slack = 1e-14 * phi0.abs().max(1.0);
                     if phit <= phi0 + st.armijo * alpha * dd + slack {
                         self.f = ft;
                         break true;
+                    }
+                }
+                if alpha == 1.0 && finite && !elastic && st.second_order_correction {
+                    if self.second_order_correction(&mut res) {
+                        let ft = self.nlp.objective(&self.zt);
+                        self.nlp.constraints(&self.zt, &mut self.ct);
+                        if ft.is_finite() && all_finite(&self.ct) {
+                            let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
+                            if phit <= phi0 + st.armijo * dd + slack {
+                                self.f = ft;
+                                break true;
+                            }
+                        }
                     }
                 }
                 alpha *= st.backtrack;
@@ -376,6 +394,28 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
             res.objective = self.f;
         }
+    }
+
+    /// Second-order correction of a rejected full step: solves the QP again with the
+    /// constraint values `c(z + d) - J d` and, on success, writes `z + d_soc` into `zt`.
+    fn second_order_correction(&mut self, res: &mut SolveResult) -> bool {
+        let m = self.c.len();
+        self.bs.copy_from_slice(&self.asm.b);
+        self.bs[..m].copy_from_slice(&self.ct);
+        let jp = &self.shape.jacobian;
+        for ((&r, &c), &v) in jp.rows.iter().zip(&jp.cols).zip(&self.jac) {
+            self.bs[r] -= v * self.d[c];
+        }
+        let status = self.qp.solve(&self.pv, &self.g, &self.asm.a, &self.bs);
+        res.qp_iterations += self.qp.iterations();
+        res.soc_iterations += 1;
+        if status != QpStatus::Solved {
+            return false;
+        }
+        for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(self.qp.primal()) {
+            *t = z + d;
+        }
+        true
     }
 
     /// Objective, gradient, constraints and Jacobian at `z`; false if anything is not finite.

@@ -104,6 +104,8 @@ pub struct SolveResult {
     pub qp_iterations: usize,
     /// Number of SQP iterations that needed the elastic (l1-relaxed) QP.
     pub elastic_iterations: usize,
+    /// Number of second-order-correction QPs (not counted in `sqp_iterations`).
+    pub soc_iterations: usize,
     /// Objective at the returned point (`NaN` never: infinite when unknown).
     pub objective: f64,
     /// KKT residuals at the returned point and multipliers.
@@ -120,6 +122,7 @@ impl SolveResult {
             sqp_iterations: 0,
             qp_iterations: 0,
             elastic_iterations: 0,
+            soc_iterations: 0,
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Duration::ZERO,

@@ -1,0 +1,127 @@
+//! Heap allocations per solve, counted by a global allocator.
+
+mod common;
+
+use common::{crowd, set_crowd, step, Di, Kind};
+use ocp_runtime::convexify::Convexifier;
+use ocp_runtime::qp::QpAssembly;
+use ocp_runtime::{Nlp, OcpNlp, OcpSolver, SqpSettings};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// Counts allocations of the current thread while switched on (tests run in parallel).
+struct Counting;
+thread_local! {
+    static ON: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn bump() {
+    if ON.with(|o| o.get()) {
+        COUNT.with(|c| c.set(c.get() + 1));
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        bump();
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    COUNT.with(|c| c.set(0));
+    ON.with(|o| o.set(true));
+    let r = f();
+    ON.with(|o| o.set(false));
+    (r, COUNT.with(|c| c.get()))
+}
+
+/// Evaluation, convexification and QP assembly never allocate.
+#[test]
+fn evaluation_and_assembly_do_not_allocate() {
+    let mut nlp = OcpNlp::new(Di(Kind::Ours)).unwrap();
+    nlp.set_initial_state(&[0.0, 0.0, 0.5, 0.0]).unwrap();
+    nlp.set_params(&Di(Kind::Ours).params([6.0, 0.0], 0.1))
+        .unwrap();
+    for k in 0..=common::N {
+        for i in 0..common::M {
+            nlp.set_obstacle(k, i, &[2.0 + i as f64, 0.5, 0.3]).unwrap();
+        }
+    }
+    let sh = nlp.shape().clone();
+    let (n, m) = (sh.n, sh.m());
+    let mut conv = Convexifier::new(&sh);
+    let (pc, pr) = conv.upper_pattern(0);
+    let (mut asm, _, _) = QpAssembly::new(&sh, &pc, &pr);
+    let mut z = vec![0.0; n];
+    let (mut g, mut c) = (vec![0.0; n], vec![0.0; m]);
+    let mut jac = vec![0.0; sh.jacobian.nnz()];
+    let mut hess = vec![0.0; sh.hessian.nnz()];
+    let mut pv = vec![0.0; pr.len()];
+    let lam = vec![0.5; m];
+    let (mut lo, mut up) = (
+        vec![0.0; sh.lower_bounded.len()],
+        vec![0.0; sh.upper_bounded.len()],
+    );
+    let (_, count) = counted(|| {
+        for _ in 0..10 {
+            nlp.initial_guess(&mut z);
+            nlp.bounds(&mut lo, &mut up);
+            let f = nlp.objective(&z);
+            nlp.gradient(&z, &mut g);
+            nlp.constraints(&z, &mut c);
+            nlp.jacobian(&z, &mut jac);
+            nlp.hessian(&z, 1.0, &lam, &mut hess);
+            conv.convexify(&hess, 1e-4, false, &mut pv);
+            asm.fill(&z, &c, &jac, &lo, &up);
+            asm.fill_elastic(&z, &g, &c, &jac, &lo, &up, 1e3);
+            assert!(f.is_finite());
+        }
+    });
+    assert_eq!(count, 0);
+}
+
+/// Whole solves after the first two. Clarabel 0.11 allocates exactly once per `solve()`: its
+/// internal timer tree (`InnerTimer::reset` clears a `HashMap` of sub-timers, dropping the
+/// nested maps that the next `start` re-creates). Everything else is allocation-free, so the
+/// count must equal the number of QPs.
+#[test]
+fn repeated_solves_allocation_count() {
+    let mut s = OcpSolver::new(Di(Kind::Ours), SqpSettings::default()).unwrap();
+    s.set_params(&Di(Kind::Ours).params([6.0, 0.0], 0.1))
+        .unwrap();
+    let people = crowd();
+    let mut x = [0.0; 4];
+    let run = |s: &mut OcpSolver<Di>, t: usize, x: &mut [f64; 4]| {
+        s.set_initial_state(x).unwrap();
+        set_crowd(s, &people, t as f64 * 0.2, 0.2);
+        let r = s.solve();
+        assert!(r.status.is_ok(), "{r:?}");
+        *x = step(x, s.input(0), 0.2);
+        s.shift_warm_start();
+        r.sqp_iterations + r.elastic_iterations + r.soc_iterations
+    };
+    // Warm-up: the QP solver is created at the first QP.
+    for t in 0..2 {
+        run(&mut s, t, &mut x);
+    }
+    let mut qps = 0;
+    let (_, count) = counted(|| {
+        for t in 2..12 {
+            qps += run(&mut s, t, &mut x);
+        }
+    });
+    println!("allocations over 10 solves ({qps} QPs): {count}");
+    assert_eq!(count, qps, "{count} allocations over {qps} QPs");
+}

@@ -9,12 +9,15 @@ use problems::registry::RegistryError;
 use std::path::Path;
 use std::time::Instant;
 
-/// Maps a run error to a user error with the right exit code.
+/// Maps a run error to a user error: bad names, gammas, cases or time steps are bad input
+/// (exit code 2); a controller that cannot be built, or anything else, is a failure (1).
 pub fn run_error(e: RunError) -> CliError {
     match &e {
-        RunError::Controller(ControllerError::Registry(RegistryError::Unavailable(..)))
-        | RunError::Pool(_) => CliError::failure(e.to_string()),
-        _ => CliError::input(e.to_string()),
+        RunError::Controller(ControllerError::Unknown(_))
+        | RunError::Controller(ControllerError::BadGamma(_))
+        | RunError::Controller(ControllerError::Registry(RegistryError::BadGamma(_)))
+        | RunError::Env(_) => CliError::input(e.to_string()),
+        _ => CliError::failure(e.to_string()),
     }
 }
 

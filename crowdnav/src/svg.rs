@@ -175,8 +175,12 @@ pub fn trajectories(scene: &Scene, panels: &[Panel<'_>], label_steps: usize) -> 
             traj.iter().map(|t| [t.robot[0], t.robot[1]]),
             ROBOT_COLOR,
         );
+        let last = traj.len().saturating_sub(1);
         for (k, snap) in traj.iter().enumerate() {
-            if k % every != 0 && k + 1 != traj.len() {
+            // Periodic labels, and the final state; a periodic label too close to the final
+            // one gives way to it so that the circles do not pile up.
+            let periodic = k % every == 0 && (k == 0 || last - k >= every.div_ceil(2));
+            if !periodic && k != last {
                 continue;
             }
             let label = format!("{:.1}", k as f64 * scene.time_step);

@@ -48,65 +48,107 @@ fn main() {
     if let Some(v) = std::env::var("MIN_EIG").ok().and_then(|v| v.parse().ok()) {
         b = b.min_eigenvalue(v);
     }
+    let env = |k: &str| std::env::var(k).ok();
+    if let Some(v) = env("QP_TOL").and_then(|v| v.parse().ok()) {
+        b = b.qp_tol(v);
+    }
+    if let Some(v) = env("TOL").and_then(|v| v.parse().ok()) {
+        b = b.tol(v);
+    }
+    if env("NO_EQUIL").is_some() {
+        b = b.qp_equilibrate(false);
+    }
+    if env("NO_SOC").is_some() {
+        b = b.second_order_correction(false);
+    }
+    if env("REFINE").is_some() {
+        b = b.qp_iterative_refinement(true);
+    }
     let settings = b.build().expect("settings");
-    let verbose = args.iter().any(|a| a == "--verbose");
-    let episodes = 6;
-    let steps = 60;
-    let mut s = OcpSolver::new(Di(Kind::Ours), settings).expect("model");
-    let p = Di(Kind::Ours).params([8.0, 0.0], 0.1);
-    s.set_params(&p).expect("params");
-    let mut rng = Lcg(12345);
-    let mut times: Vec<Duration> = Vec::new();
-    let (mut sqp, mut qp, mut failures, mut soc) = (0usize, 0usize, 0usize, 0usize);
-    let mut statuses = std::collections::BTreeMap::new();
-    for ep in 0..episodes {
-        let crowd = episode_crowd(&mut rng);
-        let mut x = [0.0, 0.0, 0.0, 0.0];
-        s.reset_warm_start();
-        for t in 0..steps {
-            s.set_initial_state(&x).expect("state");
-            set_crowd(&mut s, &crowd, t as f64 * 0.2, 0.2);
-            let r = s.solve();
-            times.push(r.solve_time);
-            sqp += r.sqp_iterations;
-            qp += r.qp_iterations;
-            soc += r.soc_iterations;
-            *statuses.entry(format!("{:?}", r.status)).or_insert(0) += 1;
-            if r.status == SolveStatus::Solved {
-                x = step(&x, s.input(0), 0.2);
-                s.shift_warm_start();
-            } else {
-                if verbose {
-                    println!("episode {ep} step {t}: {r:?}");
+    let repeats: usize = env("REPEATS").and_then(|v| v.parse().ok()).unwrap_or(5);
+    let mut best: Vec<Duration> = Vec::new();
+    for rep in 0..repeats {
+        let verbose = args.iter().any(|a| a == "--verbose");
+        let episodes = 6;
+        let steps = 60;
+        let mut s = OcpSolver::new(Di(Kind::Ours), settings).expect("model");
+        let p = Di(Kind::Ours).params([8.0, 0.0], 0.1);
+        s.set_params(&p).expect("params");
+        let mut rng = Lcg(12345);
+        let mut times: Vec<Duration> = Vec::new();
+        let (mut sqp, mut qp, mut failures, mut soc) = (0usize, 0usize, 0usize, 0usize);
+        let mut statuses = std::collections::BTreeMap::new();
+        for ep in 0..episodes {
+            let crowd = episode_crowd(&mut rng);
+            let mut x = [0.0, 0.0, 0.0, 0.0];
+            s.reset_warm_start();
+            for t in 0..steps {
+                s.set_initial_state(&x).expect("state");
+                set_crowd(&mut s, &crowd, t as f64 * 0.2, 0.2);
+                let r = s.solve();
+                times.push(r.solve_time);
+            if verbose && r.sqp_iterations + r.soc_iterations > 6 {
+                println!(
+                    "ep {ep} t {t}: {:?} sqp {} soc {} el {} qp {} time {:?} kkt {:?}",
+                    r.status, r.sqp_iterations, r.soc_iterations, r.elastic_iterations,
+                    r.qp_iterations, r.solve_time, r.kkt
+                );
+            }
+                sqp += r.sqp_iterations;
+                qp += r.qp_iterations;
+                soc += r.soc_iterations;
+                *statuses.entry(format!("{:?}", r.status)).or_insert(0) += 1;
+                if r.status == SolveStatus::Solved {
+                    x = step(&x, s.input(0), 0.2);
+                    s.shift_warm_start();
+                } else {
+                    if verbose {
+                        println!("episode {ep} step {t}: {r:?}");
+                    }
+                    // Brake: velocity to zero, stay in place; start the next solve cold.
+                    failures += 1;
+                    x[2] = 0.0;
+                    x[3] = 0.0;
+                    s.reset_warm_start();
                 }
-                // Brake: velocity to zero, stay in place; start the next solve cold.
-                failures += 1;
-                x[2] = 0.0;
-                x[3] = 0.0;
-                s.reset_warm_start();
             }
         }
-    }
-    let _ = N;
-    times.sort();
-    let n = times.len();
-    let pct = |q: f64| times[((n as f64 - 1.0) * q).round() as usize];
-    let us = |d: Duration| d.as_secs_f64() * 1e6;
-    println!("di_ours closed loop: {episodes} episodes x {steps} steps = {n} solves");
-    println!(
-        "solve time  median {:.1} us  p90 {:.1} us  p99 {:.1} us  max {:.1} us",
-        us(pct(0.5)),
-        us(pct(0.9)),
-        us(pct(0.99)),
-        us(times[n - 1])
+        if rep == 0 {
+            best = times.clone();
+        } else {
+            for (b, t) in best.iter_mut().zip(&times) {
+                *b = (*b).min(*t);
+            }
+        }
+        if rep + 1 < repeats {
+            continue;
+        }
+        let _ = N;
+        times.sort();
+        let n = times.len();
+        let pct = |q: f64| times[((n as f64 - 1.0) * q).round() as usize];
+        let us = |d: Duration| d.as_secs_f64() * 1e6;
+        println!("di_ours closed loop: {episodes} episodes x {steps} steps = {n} solves");
+        println!(
+            "solve time  median {:.1} us  p90 {:.1} us  p99 {:.1} us  max {:.1} us",
+            us(pct(0.5)),
+            us(pct(0.9)),
+            us(pct(0.99)),
+            us(times[n - 1])
+        );
+        println!(
+            "mean SQP iterations {:.2}  mean QP (interior-point) iterations {:.1}  SOC QPs {soc}",
+            sqp as f64 / n as f64,
+            qp as f64 / n as f64
+        );
+        println!("statuses {statuses:?}  failures (braked) {failures}");
+        best.sort();
+        let bp = |q: f64| us(best[((n as f64 - 1.0) * q).round() as usize]);
+        println!(
+        "per-step minimum over {repeats} identical runs: median {:.1} us  p99 {:.1} us  max {:.1} us",
+        bp(0.5),
+        bp(0.99),
+        us(best[n - 1])
     );
-    println!(
-        "mean SQP iterations {:.2}  mean QP (interior-point) iterations {:.1}  SOC QPs {soc}",
-        sqp as f64 / n as f64,
-        qp as f64 / n as f64
-    );
-    println!("statuses {statuses:?}  failures (braked) {failures}");
-    if args.iter().any(|a| a == "--list") {
-        println!("closed_loop: bench");
     }
 }

@@ -6,5 +6,6 @@
 
 pub mod controller;
 pub mod double_integrator;
+pub mod mpc;
 pub mod registry;
 pub mod unicycle;

@@ -1,6 +1,8 @@
 //! Controllers by name, as the benchmark and the command line ask for them.
 
 use crate::controller::Controller;
+use crate::mpc::{MpcController, ParamValue, RobotMap};
+use ocp_runtime::{OcpModel, SqpSettings};
 use std::fmt;
 
 /// The robot model a controller drives.
@@ -57,23 +59,114 @@ impl Kind {
 pub enum RegistryError {
     /// The spec for this robot and kind is not available.
     Unavailable(Robot, Kind),
-    /// `gamma` was given where the kind has none, missing where it needs one, or out of (0, 1].
+    /// `gamma` is missing where the kind needs one, or is outside (0, 1].
     BadGamma(Option<f64>),
+    /// `gamma` was given for a kind that has none (MPC-DC).
+    GammaNotUsed(Kind),
+    /// The controller could not be set up.
+    Setup(String),
 }
 
 impl fmt::Display for RegistryError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            RegistryError::Unavailable(r, k) => write!(f, "{} is not available for {r:?}", k.name()),
-            RegistryError::BadGamma(g) => write!(f, "invalid gamma {g:?}: must be in (0, 1]"),
+            RegistryError::Unavailable(r, k) => {
+                write!(f, "{} is not available for {r:?}", k.name())
+            }
+            RegistryError::BadGamma(Some(g)) => write!(f, "invalid gamma {g}: must be in (0, 1]"),
+            RegistryError::BadGamma(None) => write!(f, "this controller needs a gamma in (0, 1]"),
+            RegistryError::GammaNotUsed(k) => write!(f, "{} takes no gamma", k.name()),
+            RegistryError::Setup(e) => write!(f, "{e}"),
         }
     }
 }
 
 impl std::error::Error for RegistryError {}
 
+/// The tuning shared by every controller of one robot (see `docs/controllers.md` for why).
+pub fn base_tuning(robot: Robot) -> Vec<ParamValue> {
+    let mut t = vec![
+        ("dt", 0.2),
+        ("w_pos", 1.0),
+        ("w_u", 0.1),
+        ("w_term", 10.0),
+        ("r_robot", 0.3),
+    ];
+    match robot {
+        Robot::DoubleIntegrator => t.extend([("v_max", 1.0), ("a_max", 1.0)]),
+        Robot::Unicycle => t.extend([("v_min", 0.0), ("v_max", 1.0), ("w_max", 2.0)]),
+    }
+    t
+}
+
+/// Safety margin of MPC-DC (paper: epsilon = 0.2).
+pub const DC_MARGIN: f64 = 0.2;
+/// D-GCBF decay rate `eta` of "Ours".
+pub const ETA: f64 = 0.3;
+/// Exact-penalty weight `alpha` of the softened D-CBF.
+pub const ALPHA: f64 = 100.0;
+
+/// The full tuning of one controller: the robot's base plus the kind's safety parameters.
+pub fn tuning(
+    robot: Robot,
+    kind: Kind,
+    gamma: Option<f64>,
+) -> Result<Vec<ParamValue>, RegistryError> {
+    let mut t = base_tuning(robot);
+    match (kind.uses_gamma(), gamma) {
+        (false, None) => t.push(("margin", DC_MARGIN)),
+        (true, Some(g)) if g > 0.0 && g <= 1.0 => {
+            t.push(("gamma", g));
+            if matches!(kind, Kind::ScmpcCbf | Kind::Ours) {
+                t.push(("alpha", ALPHA));
+            }
+            if kind == Kind::Ours {
+                t.push(("eta", ETA.max(g)));
+            }
+        }
+        (false, Some(_)) => return Err(RegistryError::GammaNotUsed(kind)),
+        _ => return Err(RegistryError::BadGamma(gamma)),
+    }
+    Ok(t)
+}
+
+/// The SQP settings every paper controller uses.
+pub fn settings() -> SqpSettings {
+    SqpSettings::default()
+}
+
 /// Builds the MPC controller `kind` for `robot`, with CBF decay rate `gamma` where it has one.
-pub fn build(robot: Robot, kind: Kind, gamma: Option<f64>) -> Result<Box<dyn Controller>, RegistryError> {
-    let _ = gamma;
-    Err(RegistryError::Unavailable(robot, kind))
+pub fn build(
+    robot: Robot,
+    kind: Kind,
+    gamma: Option<f64>,
+) -> Result<Box<dyn Controller>, RegistryError> {
+    use crate::double_integrator as di;
+    use crate::unicycle as uni;
+    let t = tuning(robot, kind, gamma)?;
+    let name = kind.name();
+    let map = match robot {
+        Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
+        Robot::Unicycle => RobotMap::Unicycle,
+    };
+    fn boxed<M: OcpModel + Send + 'static>(
+        name: &str,
+        map: RobotMap,
+        model: M,
+        t: &[ParamValue],
+    ) -> Result<Box<dyn Controller>, RegistryError> {
+        MpcController::new(name, map, model, settings(), t)
+            .map(|c| Box::new(c) as Box<dyn Controller>)
+            .map_err(|e| RegistryError::Setup(e.to_string()))
+    }
+    match (robot, kind) {
+        (Robot::DoubleIntegrator, Kind::MpcDc) => boxed(name, map, di::DiMpcDc, &t),
+        (Robot::DoubleIntegrator, Kind::MpcDcbf) => boxed(name, map, di::DiMpcDcbf, &t),
+        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => boxed(name, map, di::DiScmpcCbf, &t),
+        (Robot::DoubleIntegrator, Kind::Ours) => boxed(name, map, di::DiOurs, &t),
+        (Robot::Unicycle, Kind::MpcDc) => boxed(name, map, uni::UniMpcDc, &t),
+        (Robot::Unicycle, Kind::MpcDcbf) => boxed(name, map, uni::UniMpcDcbf, &t),
+        (Robot::Unicycle, Kind::ScmpcCbf) => boxed(name, map, uni::UniScmpcCbf, &t),
+        (Robot::Unicycle, Kind::Ours) => boxed(name, map, uni::UniOurs, &t),
+    }
 }

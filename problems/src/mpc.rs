@@ -1,0 +1,205 @@
+//! The MPC controller layer: observation -> predicted obstacles -> warm-started solve -> input.
+//!
+//! One [`MpcController`] wraps one compiled model and its persistent solver. At each step it
+//! writes the robot's state as the initial state, the goal and the tuning into the parameters,
+//! predicts every human at constant velocity over the horizon (the paper's linear obstacle
+//! model), solves warm-started from the previous step's solution shifted by one stage, and returns
+//! the first input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
+//! solver failure and drops the warm start.
+
+use crate::controller::{Action, Controller, Decision, Observation};
+use ocp_runtime::{OcpModel, OcpSolver, SqpSettings};
+use std::time::Instant;
+
+/// How a robot model maps observations to the model's state and inputs to actions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RobotMap {
+    /// `x = [px, py, vx, vy]`, `u = [ax, ay]`.
+    DoubleIntegrator,
+    /// `x = [px, py, theta]`, `u = [v, omega]`.
+    Unicycle,
+}
+
+impl RobotMap {
+    fn write_state(self, obs: &Observation<'_>, x: &mut [f64]) {
+        let r = &obs.robot;
+        match self {
+            RobotMap::DoubleIntegrator => x[..4].copy_from_slice(&[
+                r.position[0],
+                r.position[1],
+                r.velocity[0],
+                r.velocity[1],
+            ]),
+            RobotMap::Unicycle => {
+                x[..3].copy_from_slice(&[r.position[0], r.position[1], r.heading])
+            }
+        }
+    }
+
+    fn action(self, u: &[f64]) -> Action {
+        match self {
+            RobotMap::DoubleIntegrator => Action::Acceleration([u[0], u[1]]),
+            RobotMap::Unicycle => Action::Unicycle {
+                v: u[0],
+                omega: u[1],
+            },
+        }
+    }
+}
+
+/// A named parameter value: the tuning of one controller.
+pub type ParamValue = (&'static str, f64);
+
+/// An MPC controller over a compiled model `M`.
+pub struct MpcController<M: OcpModel> {
+    name: String,
+    robot: RobotMap,
+    solver: OcpSolver<M>,
+    params: Vec<f64>,
+    goal_index: [usize; 2],
+    dt_index: usize,
+    x0: Vec<f64>,
+    warm: bool,
+}
+
+/// Why a controller could not be set up.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SetupError {
+    /// The model declares a parameter the tuning does not give.
+    MissingParam(&'static str),
+    /// The tuning gives a parameter the model does not declare.
+    UnknownParam(&'static str),
+    /// The solver refused the model.
+    Solver(String),
+}
+
+impl std::fmt::Display for SetupError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SetupError::MissingParam(p) => write!(f, "the tuning has no value for parameter `{p}`"),
+            SetupError::UnknownParam(p) => write!(f, "the model has no parameter `{p}`"),
+            SetupError::Solver(e) => write!(f, "solver setup failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for SetupError {}
+
+impl<M: OcpModel> MpcController<M> {
+    /// Sets up the controller `name` for `model` with every parameter given in `tuning`
+    /// (`gx`, `gy` are written from the observation at each step and may be omitted; `dt` is
+    /// overwritten by the observation's time step).
+    pub fn new(
+        name: impl Into<String>,
+        robot: RobotMap,
+        model: M,
+        settings: SqpSettings,
+        tuning: &[ParamValue],
+    ) -> Result<Self, SetupError> {
+        let layout = model.layout();
+        let index = |n: &str| layout.params.iter().position(|p| *p == n);
+        let mut params = vec![0.0; layout.np()];
+        for (n, v) in tuning {
+            params[index(n).ok_or(SetupError::UnknownParam(n))?] = *v;
+        }
+        let set: Vec<bool> = layout
+            .params
+            .iter()
+            .map(|p| ["gx", "gy"].contains(p) || tuning.iter().any(|(n, _)| n == p))
+            .collect();
+        if let Some(i) = set.iter().position(|s| !s) {
+            return Err(SetupError::MissingParam(layout.params[i]));
+        }
+        let goal_index = [
+            index("gx").ok_or(SetupError::MissingParam("gx"))?,
+            index("gy").ok_or(SetupError::MissingParam("gy"))?,
+        ];
+        let dt_index = index("dt").ok_or(SetupError::MissingParam("dt"))?;
+        let x0 = vec![0.0; layout.nx()];
+        let solver =
+            OcpSolver::new(model, settings).map_err(|e| SetupError::Solver(e.to_string()))?;
+        Ok(MpcController {
+            name: name.into(),
+            robot,
+            solver,
+            params,
+            goal_index,
+            dt_index,
+            x0,
+            warm: false,
+        })
+    }
+
+    /// The solver, for inspection of the last solution.
+    pub fn solver(&self) -> &OcpSolver<M> {
+        &self.solver
+    }
+
+    /// Writes the observation into the solver: initial state, parameters, predicted obstacles.
+    fn load(&mut self, obs: &Observation<'_>) -> bool {
+        let layout = self.solver.layout();
+        self.robot.write_state(obs, &mut self.x0);
+        self.params[self.goal_index[0]] = obs.goal[0];
+        self.params[self.goal_index[1]] = obs.goal[1];
+        self.params[self.dt_index] = obs.time_step;
+        if self.solver.set_initial_state(&self.x0).is_err()
+            || self.solver.set_params(&self.params).is_err()
+        {
+            return false;
+        }
+        for k in 0..=layout.horizon {
+            let t = k as f64 * obs.time_step;
+            for i in 0..layout.obstacles {
+                // Humans beyond those observed are parked far away so they never bind.
+                let o = match obs.humans.get(i) {
+                    Some(h) => [
+                        h.position[0] + t * h.velocity[0],
+                        h.position[1] + t * h.velocity[1],
+                        h.radius,
+                    ],
+                    None => [1e3, 1e3, 0.0],
+                };
+                if self.solver.set_obstacle(k, i, &o).is_err() {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+impl<M: OcpModel + Send> Controller for MpcController<M> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn reset(&mut self) {
+        self.solver.reset_warm_start();
+        self.warm = false;
+    }
+
+    fn act(&mut self, obs: &Observation<'_>) -> Decision {
+        let start = Instant::now();
+        if self.warm {
+            self.solver.shift_warm_start();
+        }
+        let ok = self.load(obs) && self.solver.solve().status.is_ok();
+        let solve_time = Some(start.elapsed());
+        if ok {
+            self.warm = true;
+            let action = self.robot.action(self.solver.input(0));
+            Decision {
+                action,
+                solver_failed: false,
+                solve_time,
+            }
+        } else {
+            self.reset();
+            Decision {
+                action: Action::Brake,
+                solver_failed: true,
+                solve_time,
+            }
+        }
+    }
+}

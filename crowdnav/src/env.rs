@@ -14,7 +14,7 @@
 use crate::geometry::{norm, point_to_segment_dist};
 use crate::orca::{self, vec2::V2};
 use crate::robot::RobotBody;
-use crate::scenario::{Phase, Scenario, ScenarioConfig};
+use crate::scenario::{Phase, PlacementError, Scenario, ScenarioConfig};
 use problems::controller::{Action, Human as HumanObs, Observation};
 
 /// Environment settings.
@@ -63,6 +63,9 @@ pub enum EnvError {
         /// The phase's size, when bounded.
         size: Option<u32>,
     },
+    /// The humans do not fit in the scenario.
+    #[error("{0}")]
+    Placement(#[from] PlacementError),
 }
 
 /// A human's state.
@@ -142,7 +145,7 @@ impl Env {
             return Err(out_of_range);
         }
         let seed = phase.seed(case).ok_or(out_of_range)?;
-        let scenario = Scenario::generate(&config.scenario, seed);
+        let scenario = Scenario::generate(&config.scenario, seed)?;
         Ok(Env::from_scenario(config, &scenario))
     }
 

@@ -113,9 +113,23 @@ fn norm(x: f64, y: f64) -> f64 {
     (x * x + y * y).sqrt()
 }
 
+/// Placement attempts allowed per position before giving up (CrowdNav retries forever; a
+/// feasible crowd needs only a handful).
+pub const MAX_ATTEMPTS: usize = 100_000;
+
+/// A crowd that does not fit: human `index` found no free position.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("cannot place human {index} of {count}: the scenario is too crowded")]
+pub struct PlacementError {
+    /// The human that found no place.
+    pub index: usize,
+    /// Humans requested.
+    pub count: usize,
+}
+
 impl Scenario {
     /// Generates the case whose numpy seed is `seed`.
-    pub fn generate(config: &ScenarioConfig, seed: u32) -> Scenario {
+    pub fn generate(config: &ScenarioConfig, seed: u32) -> Result<Scenario, PlacementError> {
         let mut rng = Mt19937::new(seed);
         let r = config.circle_radius;
         let robot = AgentSpec {
@@ -137,9 +151,12 @@ impl Scenario {
                 Crossing::Circle => circle_human(config, &mut rng, &robot, &humans, radius, v_pref),
                 Crossing::Square => square_human(config, &mut rng, &robot, &humans, radius, v_pref),
             };
-            humans.push(human);
+            humans.push(human.ok_or(PlacementError {
+                index: humans.len(),
+                count: config.human_num,
+            })?);
         }
-        Scenario { robot, humans }
+        Ok(Scenario { robot, humans })
     }
 }
 
@@ -150,8 +167,8 @@ fn circle_human(
     placed: &[AgentSpec],
     radius: f64,
     v_pref: f64,
-) -> AgentSpec {
-    loop {
+) -> Option<AgentSpec> {
+    for _ in 0..MAX_ATTEMPTS {
         let angle = rng.random() * std::f64::consts::PI * 2.0;
         let px_noise = (rng.random() - 0.5) * v_pref;
         let py_noise = (rng.random() - 0.5) * v_pref;
@@ -163,14 +180,15 @@ fn circle_human(
                 || norm(px - a.goal[0], py - a.goal[1]) < min_dist
         });
         if !collide {
-            return AgentSpec {
+            return Some(AgentSpec {
                 start: [px, py],
                 goal: [-px, -py],
                 radius,
                 v_pref,
-            };
+            });
         }
     }
+    None
 }
 
 fn square_human(
@@ -180,7 +198,7 @@ fn square_human(
     placed: &[AgentSpec],
     radius: f64,
     v_pref: f64,
-) -> AgentSpec {
+) -> Option<AgentSpec> {
     let sign = if rng.random() > 0.5 { -1.0 } else { 1.0 };
     let w = config.square_width;
     let spaced = |x: f64, y: f64, pick: fn(&AgentSpec) -> [f64; 2]| {
@@ -189,24 +207,20 @@ fn square_human(
             norm(x - p[0], y - p[1]) < radius + a.radius + config.discomfort_dist
         })
     };
-    let start = loop {
+    let start = (0..MAX_ATTEMPTS).find_map(|_| {
         let px = rng.random() * w * 0.5 * sign;
         let py = (rng.random() - 0.5) * w;
-        if spaced(px, py, |a| a.start) {
-            break [px, py];
-        }
-    };
-    let goal = loop {
+        spaced(px, py, |a| a.start).then_some([px, py])
+    })?;
+    let goal = (0..MAX_ATTEMPTS).find_map(|_| {
         let gx = rng.random() * w * 0.5 * -sign;
         let gy = (rng.random() - 0.5) * w;
-        if spaced(gx, gy, |a| a.goal) {
-            break [gx, gy];
-        }
-    };
-    AgentSpec {
+        spaced(gx, gy, |a| a.goal).then_some([gx, gy])
+    })?;
+    Some(AgentSpec {
         start,
         goal,
         radius,
         v_pref,
-    }
+    })
 }

@@ -89,7 +89,7 @@ fn square_crossing_places_humans_on_opposite_sides() {
         ..ScenarioConfig::default()
     };
     for seed in 1000..1050 {
-        let s = Scenario::generate(&config, seed);
+        let s = Scenario::generate(&config, seed).expect("fits");
         assert_eq!(s.humans.len(), 5);
         for (i, h) in s.humans.iter().enumerate() {
             assert!(h.start[0] * h.goal[0] <= 0.0, "seed {seed}: sides");
@@ -112,8 +112,8 @@ fn randomized_attributes_stay_in_range() {
         randomize_attributes: true,
         ..ScenarioConfig::default()
     };
-    let s = Scenario::generate(&config, 1000);
-    let fixed = Scenario::generate(&ScenarioConfig::default(), 1000);
+    let s = Scenario::generate(&config, 1000).expect("fits");
+    let fixed = Scenario::generate(&ScenarioConfig::default(), 1000).expect("fits");
     assert_ne!(s, fixed);
     for h in &s.humans {
         assert!((0.3..0.5).contains(&h.radius) && (0.5..1.5).contains(&h.v_pref));
@@ -132,4 +132,13 @@ fn case_range_is_checked() {
         ..config
     };
     assert!(Env::new(bad, Phase::Test, 0).is_err());
+}
+
+#[test]
+fn overcrowded_scenario_is_an_error() {
+    let config = ScenarioConfig {
+        human_num: 200,
+        ..ScenarioConfig::default()
+    };
+    assert!(Scenario::generate(&config, 1000).is_err());
 }

@@ -88,3 +88,56 @@ pub fn summary_csv(results: &[RowResult]) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controllers::ControllerKind;
+    use crate::episode::{EpisodeOutcome, EpisodeResult};
+    use crate::table::Row;
+
+    fn ep(outcome: EpisodeOutcome, t: f64, solve: Vec<f64>) -> EpisodeResult {
+        EpisodeResult {
+            outcome,
+            global_time: t,
+            steps: 10,
+            danger_steps: 1,
+            failures: 1,
+            solve_ms: solve,
+            min_dist: 0.1,
+            trajectory: vec![],
+        }
+    }
+
+    #[test]
+    fn table_and_files() {
+        let orca = RowResult {
+            row: Row {
+                controller: ControllerKind::Orca,
+                gamma: None,
+            },
+            episodes: vec![
+                (0, ep(EpisodeOutcome::Success, 10.0, vec![])),
+                (1, ep(EpisodeOutcome::Timeout, 24.2, vec![])),
+            ],
+        };
+        let text = format_table(std::slice::from_ref(&orca));
+        let line = text.lines().nth(1).expect("row");
+        let cols: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(
+            cols,
+            ["ORCA", "-", "0.500", "0.000", "10.00", "-", "-", "0.500"]
+        );
+        let jsonl = cases_jsonl(std::slice::from_ref(&orca), 25.0);
+        let second: serde_json::Value =
+            serde_json::from_str(jsonl.lines().nth(1).expect("line")).expect("json");
+        assert_eq!(second["outcome"], "timeout");
+        assert_eq!(second["time"], 25.0);
+        let csv = summary_csv(&[orca]);
+        assert!(csv
+            .lines()
+            .nth(1)
+            .expect("row")
+            .starts_with("ORCA,,2,0.5,0,0.5,10,"));
+    }
+}

@@ -195,3 +195,25 @@ pub fn run_table(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_rows() {
+        let di = rows(
+            &ControllerKind::defaults(Robot::DoubleIntegrator),
+            &DEFAULT_GAMMAS,
+        );
+        assert_eq!(di.len(), 11);
+        assert_eq!(di[0].controller, ControllerKind::Orca);
+        assert_eq!(di[0].gamma, None);
+        assert_eq!(di[1].gamma, None, "MPC-DC has no gamma");
+        assert_eq!(di[2].gamma, Some(0.08));
+        assert_eq!(di[4].gamma, Some(0.12));
+        let uni = rows(&ControllerKind::defaults(Robot::Unicycle), &DEFAULT_GAMMAS);
+        assert_eq!(uni.len(), 10);
+        assert!(uni.iter().all(|r| r.controller != ControllerKind::Orca));
+    }
+}

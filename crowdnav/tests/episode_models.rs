@@ -1,6 +1,8 @@
 //! The episode runner with acceleration and unicycle controllers: counting of solver failures
 //! and solve times, and the robot models reaching the goal in an empty world.
 
+#![allow(clippy::manual_is_multiple_of)]
+
 use crowdnav::env::{Env, EnvConfig};
 use crowdnav::episode::{run_episode, EpisodeOutcome};
 use crowdnav::metrics::Summary;

@@ -173,7 +173,9 @@ fn cholesky_ok(b: &[f64], s: usize, delta: f64, l: &mut [f64]) -> bool {
                 v -= l[i * s + k] * l[j * s + k];
             }
             if i == j {
-                // A small relative margin keeps nearly singular blocks out of this branch.
+                // A small relative margin keeps nearly singular blocks out of this branch; the
+                // negated comparison also rejects NaN.
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
                 if !(v > 1e-12 * (1.0 + b[i * s + i].abs())) {
                     return false;
                 }

@@ -135,13 +135,8 @@ impl QpAssembly {
             if elastic {
                 let e0 = m + nl + nu;
                 for k in 0..nel {
-                    let (row, sign) = if k < m_eq {
-                        (k, 1.0)
-                    } else if k < 2 * m_eq {
-                        (k - m_eq, -1.0)
-                    } else {
-                        (k - m_eq, -1.0)
-                    };
+                    // p_i: row i, +1; n_i: row i, -1; t_i: row m_eq + i, -1.
+                    let (row, sign) = if k < m_eq { (k, 1.0) } else { (k - m_eq, -1.0) };
                     rowval.push(row);
                     vals.push(sign);
                     rowval.push(e0 + k);

@@ -10,6 +10,9 @@
 //! s.shift_warm_start();                         // before the next control step
 //! ```
 //!
+//! Every solve leaves its last iterate as the warm start of the next one, also when it failed;
+//! call [`OcpSolver::reset_warm_start`] after a failure to start the next solve cold.
+//!
 //! The primal vector and the multipliers follow the canonical ordering of
 //! [`crate::transcription`]. Multipliers use the sign convention of [`crate::nlp`]: for
 //! `L = f - lambda' c - mu_l' (z - l) - mu_u' (u - z)`, inequality and bound multipliers are

@@ -359,8 +359,13 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                         break true;
                     }
                 }
-                if alpha == 1.0 && finite && !elastic && st.second_order_correction {
-                    if self.second_order_correction(&mut res) {
+                if alpha == 1.0
+                    && finite
+                    && !elastic
+                    && st.second_order_correction
+                    && self.second_order_correction(&mut res)
+                {
+                    {
                         let ft = self.nlp.objective(&self.zt);
                         self.nlp.constraints(&self.zt, &mut self.ct);
                         if ft.is_finite() && all_finite(&self.ct) {

@@ -344,3 +344,32 @@ fn settings_are_validated() {
     assert_eq!(e.field, "max_time");
     assert!(SqpSettings::builder().max_iter(5).tol(1e-7).build().is_ok());
 }
+
+#[test]
+fn nan_in_evaluation_is_a_numerical_error() {
+    // An obstacle centred exactly on the initial position: the barrier gradient is 0/0.
+    let mut s = solver(Kind::Ours, SqpSettings::default());
+    scene(&mut s, Kind::Ours, [0.0; 4]);
+    s.set_obstacle(0, 0, &[0.0, 0.0, 0.3]).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::NumericalError, "{r:?}");
+    assert!(!r.objective.is_nan());
+    assert!(!r.kkt.stationarity.is_nan() && !r.kkt.feasibility.is_nan());
+}
+
+#[test]
+fn iteration_and_time_limits_are_reported() {
+    let st = SqpSettings::builder().max_iter(1).build().unwrap();
+    let mut s = solver(Kind::Ours, st);
+    scene(&mut s, Kind::Ours, [0.0, 0.0, 0.5, 0.0]);
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::MaxIterations, "{r:?}");
+    assert_eq!(r.sqp_iterations, 1);
+    let st = SqpSettings::builder()
+        .max_time(std::time::Duration::from_nanos(1))
+        .build()
+        .unwrap();
+    let mut s = solver(Kind::Ours, st);
+    scene(&mut s, Kind::Ours, [0.0, 0.0, 0.5, 0.0]);
+    assert_eq!(s.solve().status, SolveStatus::TimeLimit);
+}

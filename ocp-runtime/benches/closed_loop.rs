@@ -87,13 +87,18 @@ fn main() {
                 set_crowd(&mut s, &crowd, t as f64 * 0.2, 0.2);
                 let r = s.solve();
                 times.push(r.solve_time);
-            if verbose && r.sqp_iterations + r.soc_iterations > 6 {
-                println!(
-                    "ep {ep} t {t}: {:?} sqp {} soc {} el {} qp {} time {:?} kkt {:?}",
-                    r.status, r.sqp_iterations, r.soc_iterations, r.elastic_iterations,
-                    r.qp_iterations, r.solve_time, r.kkt
-                );
-            }
+                if verbose && r.sqp_iterations + r.soc_iterations > 6 {
+                    println!(
+                        "ep {ep} t {t}: {:?} sqp {} soc {} el {} qp {} time {:?} kkt {:?}",
+                        r.status,
+                        r.sqp_iterations,
+                        r.soc_iterations,
+                        r.elastic_iterations,
+                        r.qp_iterations,
+                        r.solve_time,
+                        r.kkt
+                    );
+                }
                 sqp += r.sqp_iterations;
                 qp += r.qp_iterations;
                 soc += r.soc_iterations;

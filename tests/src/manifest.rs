@@ -55,10 +55,52 @@ pub struct Spec {
     pub n_slack: usize,
     /// Offset of the slack block in `z`.
     pub slack_offset: Option<usize>,
+    /// Bounds of every NLP variable.
+    pub variable_bounds: VariableBounds,
     /// Constraint rows.
     pub constraints: Constraints,
     /// Generated C functions.
     pub functions: Functions,
+}
+
+/// Lower and upper bounds of the NLP variables, one entry per variable.
+#[derive(Debug, Deserialize)]
+pub struct VariableBounds {
+    /// Lower bounds (`None` for none).
+    pub lower: Vec<Option<BoundValue>>,
+    /// Upper bounds (`None` for none).
+    pub upper: Vec<Option<BoundValue>>,
+}
+
+/// A bound: a constant or `scale * p[index]`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub enum BoundValue {
+    /// `{"const": v}`.
+    Const {
+        /// The value.
+        #[serde(rename = "const")]
+        value: f64,
+    },
+    /// `{"param": name, "index": i, "scale": s}`.
+    Param {
+        /// Parameter name.
+        param: String,
+        /// Index into the spec's parameters.
+        index: usize,
+        /// Factor.
+        scale: f64,
+    },
+}
+
+impl BoundValue {
+    /// The bound's value for parameters `p` (spec order).
+    pub fn value(&self, p: &[f64]) -> f64 {
+        match self {
+            BoundValue::Const { value } => *value,
+            BoundValue::Param { index, scale, .. } => scale * p[*index],
+        }
+    }
 }
 
 /// The constraint rows of the NLP.

@@ -26,3 +26,26 @@ pub fn model(name: &str) -> Model {
         .map(|(_, m)| *m)
         .unwrap_or_else(|| panic!("unknown spec {name}"))
 }
+
+/// Something to do with a spec's concrete model type (e.g. build an `OcpSolver` for it).
+pub trait Visit {
+    /// What the visit returns.
+    type Out;
+    /// Called with the model type of the spec.
+    fn visit<M: OcpModel + Default + Send + 'static>(self, spec: &str) -> Self::Out;
+}
+
+/// Calls `v` with the model type of spec `name`, panicking when there is none.
+pub fn dispatch<V: Visit>(name: &str, v: V) -> V::Out {
+    match name {
+        "di_dc" => v.visit::<DiMpcDc>(name),
+        "di_dcbf" => v.visit::<DiMpcDcbf>(name),
+        "di_scmpc" => v.visit::<DiScmpcCbf>(name),
+        "di_ours" => v.visit::<DiOurs>(name),
+        "uni_dc" => v.visit::<UniMpcDc>(name),
+        "uni_dcbf" => v.visit::<UniMpcDcbf>(name),
+        "uni_scmpc" => v.visit::<UniScmpcCbf>(name),
+        "uni_ours" => v.visit::<UniOurs>(name),
+        _ => panic!("unknown spec {name}"),
+    }
+}

@@ -55,6 +55,10 @@ pub struct Instance {
     pub z: Option<Vec<f64>>,
     /// IPOPT's inputs, `N x nu` (when successful).
     pub u: Option<Vec<Vec<f64>>>,
+    /// IPOPT's constraint multipliers, CasADi's signs (when successful).
+    pub lam_g: Option<Vec<f64>>,
+    /// IPOPT's bound multipliers, CasADi's signs (when successful).
+    pub lam_x: Option<Vec<f64>>,
 }
 
 impl Instance {

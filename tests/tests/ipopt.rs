@@ -44,6 +44,7 @@ struct Summary {
     notes: Vec<String>,
     max_du_agreed: f64,
     max_kkt_other: f64,
+    max_kkt_ipopt: f64,
     max_eval_err: f64,
     time: Duration,
 }
@@ -53,6 +54,7 @@ impl Summary {
         format!(
             "{:10} instances {:3}  agreed {:3}  other-minimum (KKT ok) {:2} (lower objective {:2})  infeasible agreed {:3}  \
              (IPOPT infeasible, KKT point found {:2})  skipped {:2}  failed {:2}  | max |du| agreed {:.1e}, max KKT other {:.1e}, \
+             max KKT of IPOPT's solutions {:.1e}, \
              max NLP eval err {:.1e}, {:.1} s",
             self.spec,
             self.instances,
@@ -65,6 +67,7 @@ impl Summary {
             self.failures.len(),
             self.max_du_agreed,
             self.max_kkt_other,
+            self.max_kkt_ipopt,
             self.max_eval_err,
             self.time.as_secs_f64()
         )
@@ -210,6 +213,15 @@ fn run<M: OcpModel + Default>(spec: &str) -> Summary {
             err = err.max(eval_error(&mut s, &mut nlp, z, &pp));
         }
         sum.max_eval_err = sum.max_eval_err.max(err);
+        if let (Some(z), Some(lg), Some(lx)) = (&inst.z, &inst.lam_g, &inst.lam_x) {
+            // The checker itself, on IPOPT's solution and multipliers.
+            let k = nlp.kkt(z, &pp, &inst.p, lg, lx);
+            sum.max_kkt_ipopt = sum.max_kkt_ipopt.max(k.max());
+            if !(k.max() <= KKT_TOL) {
+                sum.failures
+                    .push(format!("instance {}: IPOPT's own KKT {k:?}", inst.id));
+            }
+        }
         if !(err <= EVAL_TOL) {
             sum.failures.push(format!(
                 "instance {}: NLP evaluation differs by {err:e}",

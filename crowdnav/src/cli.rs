@@ -129,6 +129,24 @@ pub struct EnvArgs {
     /// Randomise human radius and preferred speed.
     #[arg(long)]
     pub randomize_attributes: bool,
+    /// Override one parameter of the MPC controllers' tuning, `NAME=VALUE` (repeatable),
+    /// e.g. `--set a_max=2 --set alpha=1000`. Names are those of docs/controllers.md.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_override)]
+    pub overrides: Vec<(String, f64)>,
+}
+
+fn parse_override(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("'{s}' is not NAME=VALUE"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{value}' is not a number"))?;
+    if !value.is_finite() {
+        return Err(format!("'{value}' is not finite"));
+    }
+    Ok((name.trim().to_string(), value))
 }
 
 /// `crowdnav table`.

@@ -16,6 +16,8 @@ pub fn run_error(e: RunError) -> CliError {
         RunError::Controller(ControllerError::Unknown(_))
         | RunError::Controller(ControllerError::BadGamma(_))
         | RunError::Controller(ControllerError::Registry(RegistryError::BadGamma(_)))
+        | RunError::Controller(ControllerError::Registry(RegistryError::GammaNotUsed(_)))
+        | RunError::Controller(ControllerError::Registry(RegistryError::BadOverride(..)))
         | RunError::Env(_) => CliError::input(e.to_string()),
         _ => CliError::failure(e.to_string()),
     }
@@ -41,6 +43,7 @@ pub fn run_config(env: &EnvArgs) -> Result<RunConfig, CliError> {
         robot: env.robot.robot(),
         env: env.config()?,
         phase: env.phase(),
+        overrides: env.overrides.clone(),
     })
 }
 

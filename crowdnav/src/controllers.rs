@@ -81,11 +81,13 @@ impl ControllerKind {
         }
     }
 
-    /// A fresh instance for `robot` (gamma only where [`Self::uses_gamma`]).
+    /// A fresh instance for `robot` (gamma only where [`Self::uses_gamma`]), with the MPC
+    /// tuning `overrides` (ignored by ORCA).
     pub fn build(
         self,
         robot: Robot,
         gamma: Option<f64>,
+        overrides: &[(String, f64)],
     ) -> Result<Box<dyn Controller>, ControllerError> {
         if let Some(g) = gamma {
             check_gamma(g)?;
@@ -93,7 +95,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Orca => Ok(Box::new(OrcaPolicy::new())),
             ControllerKind::Mpc(k) => {
-                registry::build(robot, k, gamma).map_err(ControllerError::Registry)
+                registry::build_tuned(robot, k, gamma, overrides).map_err(ControllerError::Registry)
             }
         }
     }

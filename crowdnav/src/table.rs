@@ -42,7 +42,7 @@ pub fn rows(controllers: &[ControllerKind], gammas: &[f64]) -> Vec<Row> {
 }
 
 /// What every episode of a run shares.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RunConfig {
     /// The robot model the MPC controllers drive.
     pub robot: Robot,
@@ -50,6 +50,8 @@ pub struct RunConfig {
     pub env: EnvConfig,
     /// The phase the cases come from.
     pub phase: Phase,
+    /// Overrides of the MPC controllers' tuning (`NAME=VALUE`).
+    pub overrides: Vec<(String, f64)>,
 }
 
 /// Why a run could not be done.
@@ -73,7 +75,9 @@ pub fn run_case(
     case: u32,
     record: bool,
 ) -> Result<EpisodeResult, RunError> {
-    let mut controller = row.controller.build(config.robot, row.gamma)?;
+    let mut controller = row
+        .controller
+        .build(config.robot, row.gamma, &config.overrides)?;
     let mut env = Env::new(config.env, config.phase, case)?;
     Ok(run_episode(&mut env, controller.as_mut(), record))
 }
@@ -147,7 +151,8 @@ pub fn run_table(
     progress: bool,
 ) -> Result<Vec<RowResult>, RunError> {
     for row in rows {
-        row.controller.build(config.robot, row.gamma)?;
+        row.controller
+            .build(config.robot, row.gamma, &config.overrides)?;
     }
     // Check the case range once before starting.
     if cases > 0 {

@@ -246,3 +246,43 @@ fn run_prints_the_episode() {
     assert!(text.contains("outcome collision"), "{text}");
     assert!(text.contains("steps 16"), "{text}");
 }
+
+#[test]
+fn bad_tuning_override() {
+    assert_one_line_error(
+        &[
+            "run",
+            "--controller",
+            "Ours",
+            "--case",
+            "0",
+            "--set",
+            "a_mx=2",
+        ],
+        "cannot set `a_mx`",
+    );
+    assert_bad_input(
+        &[
+            "run",
+            "--controller",
+            "Ours",
+            "--case",
+            "0",
+            "--set",
+            "a_max",
+        ],
+        "NAME=VALUE",
+    );
+    assert_bad_input(
+        &[
+            "run",
+            "--controller",
+            "Ours",
+            "--case",
+            "0",
+            "--set",
+            "a_max=x",
+        ],
+        "not a number",
+    );
+}

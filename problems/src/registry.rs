@@ -63,6 +63,8 @@ pub enum RegistryError {
     BadGamma(Option<f64>),
     /// `gamma` was given for a kind that has none (MPC-DC).
     GammaNotUsed(Kind),
+    /// A tuning override names no parameter of the controller (or is not finite).
+    BadOverride(String, f64),
     /// The controller could not be set up.
     Setup(String),
 }
@@ -76,6 +78,9 @@ impl fmt::Display for RegistryError {
             RegistryError::BadGamma(Some(g)) => write!(f, "invalid gamma {g}: must be in (0, 1]"),
             RegistryError::BadGamma(None) => write!(f, "this controller needs a gamma in (0, 1]"),
             RegistryError::GammaNotUsed(k) => write!(f, "{} takes no gamma", k.name()),
+            RegistryError::BadOverride(n, v) => {
+                write!(f, "cannot set `{n}` = {v}: not a finite value of a tunable parameter of this controller")
+            }
             RegistryError::Setup(e) => write!(f, "{e}"),
         }
     }
@@ -141,9 +146,28 @@ pub fn build(
     kind: Kind,
     gamma: Option<f64>,
 ) -> Result<Box<dyn Controller>, RegistryError> {
+    build_tuned(robot, kind, gamma, &[])
+}
+
+/// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...).
+///
+/// A name the controller's model does not declare is an error, so a typo is never ignored.
+/// `gx`, `gy` and `dt` are written from each observation and cannot be overridden.
+pub fn build_tuned(
+    robot: Robot,
+    kind: Kind,
+    gamma: Option<f64>,
+    overrides: &[(String, f64)],
+) -> Result<Box<dyn Controller>, RegistryError> {
     use crate::double_integrator as di;
     use crate::unicycle as uni;
-    let t = tuning(robot, kind, gamma)?;
+    let mut t = tuning(robot, kind, gamma)?;
+    for (name, value) in overrides {
+        match t.iter_mut().find(|(n, _)| n == name) {
+            Some(entry) if value.is_finite() => entry.1 = *value,
+            _ => return Err(RegistryError::BadOverride(name.clone(), *value)),
+        }
+    }
     let name = kind.name();
     let map = match robot {
         Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,

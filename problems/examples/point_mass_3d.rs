@@ -38,6 +38,12 @@ ocp_macros::ocp! {
 fn main() {
     use ocp_runtime::OcpModel;
     let layout = PointMass3d.layout();
-    println!("{}: nx {} nu {} horizon {}", layout.name, layout.nx(), layout.nu(), layout.horizon);
+    println!(
+        "{}: nx {} nu {} horizon {}",
+        layout.name,
+        layout.nx(),
+        layout.nu(),
+        layout.horizon
+    );
     println!("relative degree of keep_out: {}", layout.barrier_degrees[0]);
 }

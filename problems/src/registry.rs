@@ -151,7 +151,9 @@ pub fn build(
 
 /// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...).
 ///
-/// A name the controller's model does not declare is an error, so a typo is never ignored.
+/// A name that is neither in the robot's tuning nor a safety parameter of some kind (`margin`,
+/// `gamma`, `alpha`, `eta`) is an error, so a typo is never ignored; a safety parameter of
+/// another kind does not apply and is skipped, so one list serves a whole table.
 /// `gx`, `gy` and `dt` are written from each observation and cannot be overridden.
 pub fn build_tuned(
     robot: Robot,
@@ -162,9 +164,12 @@ pub fn build_tuned(
     use crate::double_integrator as di;
     use crate::unicycle as uni;
     let mut t = tuning(robot, kind, gamma)?;
+    let safety_names = ["margin", "gamma", "alpha", "eta"];
     for (name, value) in overrides {
         match t.iter_mut().find(|(n, _)| n == name) {
             Some(entry) if value.is_finite() => entry.1 = *value,
+            // A safety parameter of another kind (e.g. `alpha` for MPC-D-CBF) does not apply.
+            None if value.is_finite() && safety_names.contains(&name.as_str()) => {}
             _ => return Err(RegistryError::BadOverride(name.clone(), *value)),
         }
     }

@@ -95,7 +95,7 @@ pub fn base_tuning(robot: Robot) -> Vec<ParamValue> {
         ("w_pos", 1.0),
         ("w_u", 0.1),
         ("w_term", 10.0),
-        ("r_robot", 0.3),
+        ("r_robot", ROBOT_RADIUS + SAMPLING_MARGIN),
     ];
     match robot {
         Robot::DoubleIntegrator => t.extend([("v_max", 1.0), ("a_max", 1.0)]),
@@ -106,10 +106,25 @@ pub fn base_tuning(robot: Robot) -> Vec<ParamValue> {
 
 /// Safety margin of MPC-DC (paper: epsilon = 0.2).
 pub const DC_MARGIN: f64 = 0.2;
-/// D-GCBF decay rate `eta` of "Ours".
-pub const ETA: f64 = 0.3;
-/// Exact-penalty weight `alpha` of the softened D-CBF.
-pub const ALPHA: f64 = 100.0;
+/// The robot's radius in CrowdNav (m).
+pub const ROBOT_RADIUS: f64 = 0.3;
+/// Inter-sample margin added to the robot's radius in every barrier (m).
+///
+/// The barriers hold at the sampling instants only, while CrowdNav checks collisions on the
+/// straight relative-motion segment of each step. Two endpoints at distance `R` whose chord is
+/// `L` long keep the chord at `sqrt(R^2 - L^2/4)`; with the largest relative displacement per step
+/// `L = (1 + 1) m/s * 0.2 s = 0.4 m` and `R - 0.3 - 0.3 >= 0.035`, the chord stays outside the
+/// 0.6 m collision distance. Measured on 40 cases (Ours, gamma 0.1): S 0.75 -> 0.85.
+pub const SAMPLING_MARGIN: f64 = 0.035;
+/// D-GCBF decay rate `eta` of "Ours": 1, the one-step safeguard `h(x_1) >= 0`.
+///
+/// Measured on 40 cases (gamma 0.1): eta 0.3 / 0.6 / 1.0 gave S 0.85 / 0.875 / 0.90 with
+/// FS 0.35 / 0.20 / 0.10: a tighter single-step constraint is infeasible more often, and every
+/// infeasible step brakes the robot in the humans' way.
+pub const ETA: f64 = 1.0;
+/// Exact-penalty weight `alpha` of the softened D-CBF, above the largest CBF multiplier of the
+/// hard problem that `estimate-alpha` finds over sampled states (about 4.1e3).
+pub const ALPHA: f64 = 5000.0;
 
 /// The full tuning of one controller: the robot's base plus the kind's safety parameters.
 pub fn tuning(

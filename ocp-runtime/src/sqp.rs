@@ -10,10 +10,20 @@
 //! `penalty_margin * max |lambda_qp|` whenever that is larger.
 //!
 //! If a QP is infeasible (or the QP solver fails), the elastic QP of [`crate::qp`] is solved
-//! instead; its weight grows tenfold per elastic iteration. When an elastic QP predicts no
-//! further decrease of the violation although the violation exceeds the feasibility
-//! tolerance, the iterate is a stationary point of the violation: the solve ends with
-//! [`SolveStatus::Infeasible`].
+//! instead; its weight grows tenfold per elastic iteration. While the violation exceeds the
+//! feasibility tolerance, an elastic iteration counts as having reached a (local) minimiser
+//! of the violation when
+//! - the first-order conditions of `min theta` within the bounds hold to `1e-5` with the
+//!   elastic QP's multipliers divided by the weight (a subgradient of `theta`), or
+//! - the elastic QP at its largest weight predicts no decrease of the violation, or
+//! - the violation fell by less than 0.1 % in each of 10 consecutive elastic iterations.
+//!
+//! The first time this happens in a solve, the iterate is pushed strictly inside its bounds
+//! (by `min(1e-2 max(1, |bound|), 1e-2 range)`, as interior-point methods do), the
+//! multipliers, penalty and elastic weight are reset, and the iteration continues: a start
+//! on a bound can be a degenerate stationary point of the violation (a linearisation that
+//! loses rank there) without being a minimiser. The second time, the solve ends with
+//! [`SolveStatus::Infeasible`]; so does a failed line search in elastic mode.
 //!
 //! Iterates stay inside the variable bounds (the start is projected onto them and every step
 //! is a convex combination), so bounds never enter the merit function.
@@ -26,6 +36,15 @@ use crate::settings::{EigenvalueFix, HessianMode, SqpMode, SqpSettings};
 use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
 use std::time::Instant;
 use thiserror::Error;
+
+/// Relative distance of the bound push (see `push_into_bounds`).
+const BOUND_PUSH: f64 = 1e-2;
+/// Tolerance of the first-order conditions of the violation (see `violation_kkt`).
+const VIOLATION_KKT_TOL: f64 = 1e-5;
+/// An elastic iteration stalls when the violation falls by less than this fraction.
+const STALL_DECREASE: f64 = 1e-3;
+/// Consecutive stalled elastic iterations after which the violation counts as minimised.
+const STALL_ITERATIONS: usize = 10;
 
 /// The NLP's structure is inconsistent; the message says how.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
@@ -234,6 +253,11 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         res.objective = self.f;
         let mut nu = st.penalty_init;
         let mut w_el = st.elastic_penalty;
+        // Infeasibility handling: one bound push per solve, and the stall counter of the
+        // elastic phase (consecutive elastic iterations without relative progress).
+        let mut pushed = false;
+        let mut stall = 0usize;
+        let mut theta_prev = f64::INFINITY;
         let (n, m) = (self.shape.n, self.shape.m());
         let (nl, nu_b) = (self.lo.len(), self.up.len());
         loop {
@@ -305,16 +329,57 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             let theta = l1_violation(&self.c, self.shape.m_eq);
             if elastic {
                 let theta_inf = inf_violation(&self.c, self.shape.m_eq);
-                if theta_inf > st.tol_feasibility && theta - theta_lin <= 1e-6 * theta.max(1.0) {
-                    // The point minimises the linearised violation: accept the elastic
-                    // multipliers and report infeasibility.
-                    self.take_qp_multipliers(1.0);
-                    res.kkt = self.residuals(false);
-                    res.status = SolveStatus::Infeasible;
-                    return res;
+                stall = if theta > (1.0 - STALL_DECREASE) * theta_prev {
+                    stall + 1
+                } else {
+                    0
+                };
+                theta_prev = theta;
+                if theta_inf > st.tol_feasibility {
+                    let (vs, vc) = self.violation_kkt(w_el);
+                    let jscale = self.jac.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+                    // First-order point of the violation (see `violation_kkt`).
+                    let kkt_point = vs <= VIOLATION_KKT_TOL * jscale
+                        && vc <= VIOLATION_KKT_TOL * theta.max(1.0);
+                    // The linearised violation cannot be reduced although the objective no
+                    // longer matters in the elastic QP (largest weight).
+                    let no_decrease = w_el >= st.elastic_penalty_max
+                        && theta - theta_lin <= 1e-6 * theta.max(1.0);
+                    let stalled = stall >= STALL_ITERATIONS;
+                    if kkt_point || no_decrease || stalled {
+                        if !pushed {
+                            // Once per solve: the iterate may sit on a degenerate point of
+                            // the violation (e.g. on a bound where the linearisation loses
+                            // rank); restart from a point strictly inside the bounds.
+                            pushed = true;
+                            self.push_into_bounds();
+                            self.lam.fill(0.0);
+                            self.mul.fill(0.0);
+                            self.muu.fill(0.0);
+                            nu = st.penalty_init;
+                            w_el = st.elastic_penalty;
+                            stall = 0;
+                            theta_prev = f64::INFINITY;
+                            if !self.eval_first_order() {
+                                res.status = SolveStatus::NumericalError;
+                                return res;
+                            }
+                            res.objective = self.f;
+                            continue;
+                        }
+                        // The point (locally) minimises the violation: accept the elastic
+                        // multipliers and report infeasibility.
+                        self.take_qp_multipliers(1.0);
+                        res.kkt = self.residuals(false);
+                        res.status = SolveStatus::Infeasible;
+                        return res;
+                    }
                 }
                 nu = nu.max(w_el);
                 w_el = (w_el * 10.0).min(st.elastic_penalty_max);
+            } else {
+                stall = 0;
+                theta_prev = f64::INFINITY;
             }
             let lmax = self.lq[..m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
             nu = nu.max(st.penalty_margin * lmax);
@@ -423,6 +488,35 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         true
     }
 
+    /// First-order optimality of the current point for the problem of minimising the l1
+    /// violation `theta` within the bounds, with the multipliers of the last elastic QP
+    /// (weight `w`) scaled to a subgradient: returns `(stationarity, complementarity)`, the
+    /// largest projected-gradient entry of `theta` and `theta + y' c >= 0`.
+    fn violation_kkt(&mut self, w: f64) -> (f64, f64) {
+        let (m_eq, m) = (self.shape.m_eq, self.c.len());
+        for (k, y) in self.bs[..m].iter_mut().enumerate() {
+            let v = self.lq[k] / w;
+            *y = if k < m_eq { v.clamp(-1.0, 1.0) } else { v.clamp(0.0, 1.0) };
+        }
+        // r = -grad theta = J' y.
+        self.r.fill(0.0);
+        let jp = &self.shape.jacobian;
+        for ((&row, &col), &v) in jp.rows.iter().zip(&jp.cols).zip(&self.jac) {
+            self.r[col] += v * self.bs[row];
+        }
+        // z_i + r_i projected onto the bounds, minus z_i.
+        for (&i, &l) in self.shape.lower_bounded.iter().zip(&self.lo) {
+            self.r[i] = self.r[i].max(l - self.z[i]);
+        }
+        for (&i, &u) in self.shape.upper_bounded.iter().zip(&self.up) {
+            self.r[i] = self.r[i].min(u - self.z[i]);
+        }
+        let stat = self.r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let yc: f64 = self.bs[..m].iter().zip(&self.c).map(|(y, c)| y * c).sum();
+        let comp = l1_violation(&self.c, m_eq) + yc;
+        (stat, comp)
+    }
+
     /// Objective, gradient, constraints and Jacobian at `z`; false if anything is not finite.
     fn eval_first_order(&mut self) -> bool {
         self.f = self.nlp.objective(&self.z);
@@ -457,6 +551,35 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
         }
         None
+    }
+
+    /// Moves every variable strictly inside its bounds, by
+    /// `min(1e-2 max(1, |bound|), 1e-2 (upper - lower))` (the bound push of interior-point
+    /// methods); variables with equal bounds stay where they are.
+    fn push_into_bounds(&mut self) {
+        let (lb, ub) = (&self.shape.lower_bounded, &self.shape.upper_bounded);
+        let range = |i: usize, j: &mut usize, other: &[usize], vals: &[f64], own: f64| {
+            while *j < other.len() && other[*j] < i {
+                *j += 1;
+            }
+            if *j < other.len() && other[*j] == i {
+                (vals[*j] - own).abs()
+            } else {
+                f64::INFINITY
+            }
+        };
+        let mut j = 0;
+        for (&i, &l) in lb.iter().zip(&self.lo) {
+            let r = range(i, &mut j, ub, &self.up, l);
+            let p = (BOUND_PUSH * l.abs().max(1.0)).min(BOUND_PUSH * r);
+            self.z[i] = self.z[i].max(l + p);
+        }
+        let mut j = 0;
+        for (&i, &u) in ub.iter().zip(&self.up) {
+            let r = range(i, &mut j, lb, &self.lo, u);
+            let p = (BOUND_PUSH * u.abs().max(1.0)).min(BOUND_PUSH * r);
+            self.z[i] = self.z[i].min(u - p);
+        }
     }
 
     fn project(&mut self) {

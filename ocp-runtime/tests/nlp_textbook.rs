@@ -300,3 +300,61 @@ fn infeasible_nlp_is_reported() {
     assert!((r.kkt.feasibility - 1.0).abs() < 1e-6, "{r:?}");
     assert!((s.primal()[0] - 1.0).abs() < 1e-6 && (s.primal()[1] - 1.0).abs() < 1e-6);
 }
+
+#[test]
+fn degenerate_start_on_a_bound_is_not_infeasible() {
+    // min (x1 - 0.1)^2 + (x2 - 0.1)^2  s.t.  x1 x2 = 0.005,  0 <= x1 <= 2, from (0, 0) (a
+    // speed on its lower bound times a heading): x* = (a, a), a = sqrt(0.005). At the start
+    // the constraint's gradient vanishes, so the first QP is infeasible and no step reduces
+    // the linearised violation, yet the NLP is feasible.
+    let nlp = Dense::new(
+        2,
+        1,
+        0,
+        &[(0, 0.0)],
+        &[(0, 2.0)],
+        &[0.0, 0.0],
+        |x| (x[0] - 0.1).powi(2) + (x[1] - 0.1).powi(2),
+        |x, g| g.copy_from_slice(&[2.0 * (x[0] - 0.1), 2.0 * (x[1] - 0.1)]),
+        |x, c| c[0] = x[0] * x[1] - 0.005,
+        |x, j| j.copy_from_slice(&[x[1], x[0]]),
+        |_, s, l, h| h.copy_from_slice(&[2.0 * s, -l[0], -l[0], 2.0 * s]),
+    );
+    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    let a = 0.005f64.sqrt();
+    let x = s.primal();
+    assert!((x[0] - a).abs() < 1e-6 && (x[1] - a).abs() < 1e-6, "{x:?}");
+}
+
+#[test]
+fn flat_minimum_of_the_violation_is_infeasible_promptly() {
+    // x1^2 + x2^2 >= 4 and x1^2 + x2^2 <= 1 contradict each other; every point of the annulus
+    // 1 <= |x|^2 <= 4 minimises the violation (3), and the objective pulls along it.
+    let nlp = Dense::new(
+        2,
+        0,
+        2,
+        &[],
+        &[],
+        &[1.5, 0.1],
+        |x| (x[0] - 5.0).powi(2) + (x[1] - 1.0).powi(2),
+        |x, g| g.copy_from_slice(&[2.0 * (x[0] - 5.0), 2.0 * (x[1] - 1.0)]),
+        |x, c| {
+            let r2 = x[0] * x[0] + x[1] * x[1];
+            c[0] = r2 - 4.0;
+            c[1] = 1.0 - r2;
+        },
+        |x, j| j.copy_from_slice(&[2.0 * x[0], 2.0 * x[1], -2.0 * x[0], -2.0 * x[1]]),
+        |_, s, l, h| {
+            let d = 2.0 * s - 2.0 * l[0] + 2.0 * l[1];
+            h.copy_from_slice(&[d, 0.0, 0.0, d]);
+        },
+    );
+    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
+    assert!(r.sqp_iterations < 50, "{r:?}");
+    assert!((r.kkt.feasibility - 1.5).abs() < 1.5, "{r:?}");
+}

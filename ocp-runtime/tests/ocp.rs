@@ -373,3 +373,24 @@ fn iteration_and_time_limits_are_reported() {
     scene(&mut s, Kind::Ours, [0.0, 0.0, 0.5, 0.0]);
     assert_eq!(s.solve().status, SolveStatus::TimeLimit);
 }
+
+/// The shifted warm start satisfies every dynamics row of the previous solution, the last one
+/// included (the last state is rolled out with the duplicated last input).
+#[test]
+fn shifted_warm_start_keeps_the_dynamics_satisfied() {
+    let mut s = solver(Kind::Ours, SqpSettings::default());
+    scene(&mut s, Kind::Ours, [0.0, 0.0, 0.8, 0.1]);
+    assert_eq!(s.solve().status, SolveStatus::Solved);
+    let last_u = s.input(N - 1).to_vec();
+    let v_last = s.state(N)[2].hypot(s.state(N)[3]);
+    assert!(v_last > 0.1, "the robot still moves at the end: {v_last}");
+    s.shift_warm_start();
+    let z = s.primal().to_vec();
+    let mut c = vec![0.0; s.num_constraints()];
+    s.evaluate(&z, &mut c).unwrap();
+    // Rows 0..4 pin x_0 to the (unchanged) initial state; rows 4(k+1).. are the dynamics.
+    let worst = c[4..4 * (N + 1)].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    assert!(worst < 1e-9, "dynamics violated by {worst} after the shift");
+    assert_eq!(s.input(N - 1), &last_u[..]);
+    assert_eq!(s.input(N - 2), &last_u[..]);
+}

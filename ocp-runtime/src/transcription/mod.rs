@@ -364,9 +364,23 @@ impl<M: OcpModel> OcpNlp<M> {
         None
     }
 
-    /// Shifts a primal vector by one stage in place (last stage duplicated); `tmp` has length n.
+    /// Shifts a primal vector by one stage in place; `tmp` has length n. The last input is
+    /// duplicated and the last state is rolled out with it, `x_N = f(x_{N-1}, u_{N-1})` (with the
+    /// current parameters), so that the shifted trajectory satisfies every dynamics row when
+    /// the one before did; if the rollout is not finite the last state is duplicated instead.
     pub fn shift_primal(&self, z: &mut [f64], tmp: &mut [f64]) {
         shift(z, &self.var_src, tmp);
+        let d = self.d;
+        if d.n == 0 {
+            return;
+        }
+        let a = self.par.args(&d, z, d.n - 1, None);
+        let next = &mut tmp[..d.nx];
+        self.model.value(StageFn::Dynamics, &a, next);
+        if next.iter().all(|v| v.is_finite()) {
+            let o = d.n * d.nxu;
+            z[o..o + d.nx].copy_from_slice(next);
+        }
     }
     /// Shifts constraint multipliers by one stage in place; `tmp` has length m.
     pub fn shift_rows(&self, lam: &mut [f64], tmp: &mut [f64]) {

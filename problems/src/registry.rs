@@ -151,8 +151,22 @@ pub fn tuning(
 }
 
 /// The SQP settings every paper controller uses.
+///
+/// Closed-loop settings, not the runtime's defaults: feasibility stays at `1e-6` (the CBF and
+/// bound rows are the safety guarantee), while the scaled stationarity is `1e-4`, the
+/// complementarity `1e-5` and the QP tolerance `1e-7`. In the closed-loop bench
+/// (`problems/benches/closed_loop.rs`, double-integrator "Ours") this takes 20 % fewer
+/// interior-point iterations per control step than the defaults, with the same statuses and
+/// the same closed-loop outcome (goals reached, clearance); the price is a first input within
+/// about 0.07 m/s^2 (p99) of the fully converged one instead of 1e-3. See
+/// `docs/performance.md`.
 pub fn settings() -> SqpSettings {
-    SqpSettings::default()
+    SqpSettings::builder()
+        .tol_stationarity(1e-4)
+        .tol_complementarity(1e-5)
+        .qp_tol(1e-7)
+        .build()
+        .unwrap_or_default()
 }
 
 /// Builds the MPC controller `kind` for `robot`, with CBF decay rate `gamma` where it has one.

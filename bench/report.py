@@ -1,0 +1,240 @@
+"""Tables of the side-by-side solver benchmark (bench/compare.sh).
+
+    python bench/report.py --ours OURS.json --ipopt IPOPT.json [--bench-log FILE]
+                           [--command CMD] [--load-before L] [--load-after L]
+                           [--docs docs/performance.md]
+
+OURS.json is written by `solver-bench` (crowdnav/src/bin/solver-bench.rs), IPOPT.json by
+codegen/bench_ipopt.py on the instances solver-bench wrote. Prints, per robot x controller and
+overall, the median and p99 wall time per solver (our SQP and RTI: median over the replays of
+each instance; IPOPT warm and cold: IPOPT's t_wall_total, median over its repeats), the ratios
+IPOPT / ours, and the agreement of the first input u0 where both solvers succeeded. With --docs
+the same text replaces the section "Solvers side by side (closed-loop instances)" of that file,
+or is appended when the file has no such section; the rest of the file is left as it is.
+"""
+
+import argparse
+import json
+import os
+import platform
+import sys
+
+import numpy as np
+
+SECTION = "## Solvers side by side (closed-loop instances)"
+
+
+def pct(v, q):
+    return float(np.percentile(v, q)) if len(v) else float("nan")
+
+
+def ms(v):
+    return "-" if not np.isfinite(v) else (f"{v * 1e3:.2f}" if v >= 1e-3 else f"{v * 1e3:.3f}")
+
+
+def ratio(a, b):
+    return "-" if not (np.isfinite(a) and np.isfinite(b) and b > 0) else f"{a / b:.1f}"
+
+
+def du(a, b):
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
+
+
+def machine():
+    model = "unknown"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return os.cpu_count(), model
+
+
+def build(ours, ipopt):
+    rows = ours["instances"]
+    ip = {r["id"]: r for r in ipopt["instances"]}
+    if len(ip) != len(rows) or any(r["id"] not in ip for r in rows):
+        raise SystemExit(f"IPOPT results ({len(ip)}) do not match our instances ({len(rows)})")
+    for r in rows:
+        r["ipopt"] = ip[r["id"]]
+        if r["ipopt"]["spec"] != r["spec"]:
+            raise SystemExit(f"instance {r['id']}: spec {r['spec']} vs {r['ipopt']['spec']}")
+    groups = []
+    for robot in ("double integrator", "unicycle"):
+        for ctrl in ("MPC-DC", "MPC-D-CBF", "SCMPC-CBF", "Ours"):
+            sel = [r for r in rows if r["robot"] == robot and r["controller"] == ctrl]
+            if sel:
+                groups.append((robot, ctrl, sel))
+    groups.append(("all", "", rows))
+    return groups
+
+
+def times(sel):
+    return {
+        "sqp": [r["sqp"]["t_median"] for r in sel],
+        "rti": [r["rti"]["t_median"] for r in sel],
+        "warm": [r["ipopt"]["warm"]["t_wall_total"] for r in sel],
+        "cold": [r["ipopt"]["cold"]["t_wall_total"] for r in sel],
+    }
+
+
+def timing_table(groups):
+    out = ["| robot | controller | inst. | solved SQP / RTI / IPOPT w / c "
+           "| SQP med | SQP p99 | RTI med | RTI p99 | IPOPT warm med | p99 | IPOPT cold med "
+           "| p99 | warm/SQP med | warm/SQP p99 | cold/SQP med | warm/RTI med |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for robot, ctrl, sel in groups:
+        t = times(sel)
+        s = {k: {q: pct(v, q) for q in (50, 99)} for k, v in t.items()}
+        solved = "{} / {} / {} / {}".format(
+            sum(r["sqp"]["success"] for r in sel), sum(r["rti"]["success"] for r in sel),
+            sum(r["ipopt"]["warm"]["success"] for r in sel),
+            sum(r["ipopt"]["cold"]["success"] for r in sel))
+        out.append(
+            f"| {robot} | {ctrl} | {len(sel)} | {solved} "
+            f"| {ms(s['sqp'][50])} | {ms(s['sqp'][99])} | {ms(s['rti'][50])} | {ms(s['rti'][99])} "
+            f"| {ms(s['warm'][50])} | {ms(s['warm'][99])} | {ms(s['cold'][50])} "
+            f"| {ms(s['cold'][99])} | {ratio(s['warm'][50], s['sqp'][50])} "
+            f"| {ratio(s['warm'][99], s['sqp'][99])} | {ratio(s['cold'][50], s['sqp'][50])} "
+            f"| {ratio(s['warm'][50], s['rti'][50])} |")
+    return out
+
+
+def agreement_table(groups):
+    out = ["| robot | controller | both solved (SQP & IPOPT warm) | max abs du0 | median abs du0 "
+           "| abs du0 > 1e-3 | max abs du0 vs IPOPT cold | RTI: max abs du0 | RTI: median abs du0 "
+           "| per-instance warm/SQP, median | p10 | p90 |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for robot, ctrl, sel in groups:
+        both = [r for r in sel if r["sqp"]["success"] and r["ipopt"]["warm"]["success"]]
+        d = [du(r["sqp"]["u0"], r["ipopt"]["warm"]["u0"]) for r in both]
+        cold = [du(r["sqp"]["u0"], r["ipopt"]["cold"]["u0"]) for r in sel
+                if r["sqp"]["success"] and r["ipopt"]["cold"]["success"]]
+        rti = [du(r["rti"]["u0"], r["ipopt"]["warm"]["u0"]) for r in sel
+               if r["rti"]["success"] and r["ipopt"]["warm"]["success"]]
+        rat = [r["ipopt"]["warm"]["t_wall_total"] / r["sqp"]["t_median"] for r in both]
+        f = lambda v, fn: f"{fn(v):.1e}" if v else "-"  # noqa: E731
+        out.append(
+            f"| {robot} | {ctrl} | {len(both)} | {f(d, np.max)} | {f(d, np.median)} "
+            f"| {sum(x > 1e-3 for x in d)} | {f(cold, np.max)} | {f(rti, np.max)} "
+            f"| {f(rti, np.median)} | {f(rat, np.median) if rat else '-'} "
+            f"| {pct(rat, 10):.1f} | {pct(rat, 90):.1f} |")
+    return out
+
+
+def status_lines(rows):
+    def count(key):
+        c = {}
+        for r in rows:
+            c[key(r)] = c.get(key(r), 0) + 1
+        return ", ".join(f"{k} {v}" for k, v in sorted(c.items(), key=lambda kv: -kv[1]))
+    disagree = sum(r["sqp"]["success"] != r["ipopt"]["warm"]["success"] for r in rows)
+    return [
+        f"- our SQP: {count(lambda r: r['sqp']['status'])}",
+        f"- our RTI: {count(lambda r: r['rti']['status'])}",
+        f"- IPOPT warm: {count(lambda r: r['ipopt']['warm']['status'])}",
+        f"- IPOPT cold: {count(lambda r: r['ipopt']['cold']['status'])}",
+        f"- success differs between our SQP and IPOPT warm on {disagree} instances",
+    ]
+
+
+def section(args, ours, ipopt, groups):
+    rows = groups[-1][2]
+    n_cpu, model = machine()
+    replay_same = sum(
+        r["sqp"]["status"] == r["closed_loop"]["status"]
+        and du(r["sqp"]["u0"], r["closed_loop"]["u0"]) <= 1e-9 for r in rows)
+    cold_starts = sum(r["cold_start"] for r in rows)
+    opts = ipopt["ipopt_options"]
+    ipopt_opts = ", ".join(f"`{k.replace('ipopt.', '')} {v}`" for k, v in opts.items()
+                           if k.startswith("ipopt."))
+    lines = [
+        SECTION,
+        "",
+        "Command (from the repository root):",
+        "",
+        f"    {args.command}",
+        "",
+        f"Setting: closed-loop CrowdNav episodes (test cases 0..{ours['cases'] - 1}, 5 humans, "
+        f"time step 0.25 s, N = 10) for both robots and the four MPC controllers "
+        f"(gamma = {ours['gamma']:.2f} where the controller has one), driven by `OcpSolver` as in "
+        "`problems/src/mpc.rs` (shifted warm start, constant-velocity prediction, brake and cold "
+        f"restart after a failure). Every MPC instance met ({len(rows)}, of which {cold_starts} "
+        "cold starts) is solved by each solver from the same starting point: the shifted primal "
+        "point and multipliers our solver started from in closed loop (IPOPT warm: "
+        "`warm_start_init_point yes`, multipliers in CasADi's signs), or the cold initial guess "
+        "(IPOPT cold: `x_k = x_init`, `u = 0`, `zeta = 0`, the fixtures' guess).",
+        "",
+        f"- Ours: closed-loop `SqpSettings` (`registry::settings()`, KKT tolerances 1e-6); RTI is "
+        f"the same with `SqpMode::Rti` (one QP, full step) from the same start. Wall time of "
+        f"`OcpSolver::solve()` (`Instant`), median over {ours['repeat']} replays of each instance "
+        f"(repetitions in the outer loop). The replay restores the primal point and the "
+        f"constraint multipliers but starts the bound multipliers at zero; it reproduces the "
+        f"closed-loop status and u0 (to 1e-9) on {replay_same} of {len(rows)} instances.",
+        f"- IPOPT 3.14 through CasADi 3.8.2 `nlpsol` (MUMPS, SX functions evaluated by CasADi's "
+        f"virtual machine, not compiled C), options {ipopt_opts}; IPOPT's own `t_wall_total`, "
+        f"median over {ipopt['repeat']} solve(s) per instance.",
+        "- p99 is numpy's linear-interpolation percentile over the instances of the row; "
+        "ratios are ratios of those statistics. Failed solves are included in the times.",
+        "",
+        f"Machine: {n_cpu} CPUs ({model}), shared with other builds and benchmarks; load average "
+        f"(1, 5, 15 min) {args.load_before} before and {args.load_after} after the run. Both "
+        "solvers ran in the same run, one after the other, so the load hits them alike but not "
+        "identically; absolute figures are inflated by the load, the ratios less so.",
+        "",
+        "Wall time (ms):",
+        "",
+    ]
+    lines += timing_table(groups)
+    lines += ["", "First-input agreement (max |du0| over both components) and per-instance time "
+              "ratios:", ""]
+    lines += agreement_table(groups)
+    lines += ["", "Statuses over all instances:", ""]
+    lines += status_lines(rows)
+    lines.append("")
+    return "\n".join(lines)
+
+
+def replace_section(path, text):
+    with open(path) as fh:
+        doc = fh.read()
+    start = doc.find(SECTION + "\n")
+    if start < 0:
+        doc = doc.rstrip("\n") + "\n\n" + text
+    else:
+        end = doc.find("\n## ", start + len(SECTION))
+        doc = doc[:start] + text + (doc[end + 1:] if end >= 0 else "")
+        if end >= 0 and not text.endswith("\n\n"):
+            doc = doc.replace(text + "## ", text + "\n## ", 1)
+    with open(path, "w") as fh:
+        fh.write(doc)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--ours", required=True)
+    ap.add_argument("--ipopt", required=True)
+    ap.add_argument("--command", default="bash bench/compare.sh")
+    ap.add_argument("--load-before", default="?")
+    ap.add_argument("--load-after", default="?")
+    ap.add_argument("--docs", help="markdown file whose section is replaced (or appended)")
+    args = ap.parse_args()
+    with open(args.ours) as fh:
+        ours = json.load(fh)
+    with open(args.ipopt) as fh:
+        ipopt = json.load(fh)
+    groups = build(ours, ipopt)
+    text = section(args, ours, ipopt, groups)
+    print(text)
+    if args.docs:
+        replace_section(args.docs, text)
+        print(f"updated {args.docs} ({platform.node()})", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

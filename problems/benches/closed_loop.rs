@@ -349,7 +349,7 @@ fn main() {
                 println!("  {k:?} -> {v:?}");
             }
             let mut slow = r.solves.clone();
-            slow.sort_by(|a, b| b.0.cmp(&a.0));
+            slow.sort_by_key(|v| std::cmp::Reverse(v.0));
             let cold = r.solves.iter().filter(|v| !v.1).count();
             let t_cold: Duration = r.solves.iter().filter(|v| !v.1).map(|v| v.0).sum();
             let t_all: Duration = r.solves.iter().map(|v| v.0).sum();

@@ -210,20 +210,8 @@ impl Env {
     fn human_velocity(&self, i: usize) -> [f64; 2] {
         let h = &self.humans[i];
         let pad = 0.01 + self.config.human_safety_space;
-        let (dx, dy) = (h.goal[0] - h.position[0], h.goal[1] - h.position[1]);
-        let speed = norm(dx, dy);
-        let pref = if speed > 1.0 {
-            [dx / speed, dy / speed]
-        } else {
-            [dx, dy]
-        };
-        let agent = orca::Agent {
-            position: V2::from_f64(h.position),
-            velocity: V2::from_f64(h.velocity),
-            radius: (h.radius + pad) as f32,
-            max_speed: h.v_pref as f32,
-            pref_velocity: V2::from_f64(pref),
-        };
+        let agent =
+            orca::Agent::towards_goal(h.position, h.velocity, h.radius, pad, h.v_pref, h.goal);
         let mut others: Vec<orca::Neighbor> = self
             .humans
             .iter()

@@ -34,6 +34,35 @@ pub struct Agent {
     pub pref_velocity: V2,
 }
 
+impl Agent {
+    /// The querying agent as CrowdNav builds it: the environment's f64 state converted per
+    /// query, radius padded by `pad`, and the preferred velocity `goal - position`, scaled to unit
+    /// length when longer (computed in f64, as CrowdNav does before handing it to RVO2).
+    pub fn towards_goal(
+        position: [f64; 2],
+        velocity: [f64; 2],
+        radius: f64,
+        pad: f64,
+        max_speed: f64,
+        goal: [f64; 2],
+    ) -> Agent {
+        let (dx, dy) = (goal[0] - position[0], goal[1] - position[1]);
+        let speed = crate::geometry::norm(dx, dy);
+        let pref = if speed > 1.0 {
+            [dx / speed, dy / speed]
+        } else {
+            [dx, dy]
+        };
+        Agent {
+            position: V2::from_f64(position),
+            velocity: V2::from_f64(velocity),
+            radius: (radius + pad) as f32,
+            max_speed: max_speed as f32,
+            pref_velocity: V2::from_f64(pref),
+        }
+    }
+}
+
 /// Another agent as the querying agent sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Neighbor {

@@ -1,7 +1,6 @@
 //! The ORCA robot policy of CrowdNav: the robot runs the same ORCA query as a human, with no
 //! safety space, its own preferred speed as maximum speed, and every human as a neighbour.
 
-use crate::geometry::norm;
 use crate::orca::{self, vec2::V2};
 use problems::controller::{Action, Controller, Decision, Observation};
 
@@ -29,20 +28,8 @@ impl Controller for OrcaPolicy {
     fn act(&mut self, obs: &Observation<'_>) -> Decision {
         let r = &obs.robot;
         let pad = 0.01 + self.safety_space;
-        let (dx, dy) = (obs.goal[0] - r.position[0], obs.goal[1] - r.position[1]);
-        let speed = norm(dx, dy);
-        let pref = if speed > 1.0 {
-            [dx / speed, dy / speed]
-        } else {
-            [dx, dy]
-        };
-        let agent = orca::Agent {
-            position: V2::from_f64(r.position),
-            velocity: V2::from_f64(r.velocity),
-            radius: (r.radius + pad) as f32,
-            max_speed: r.v_pref as f32,
-            pref_velocity: V2::from_f64(pref),
-        };
+        let agent =
+            orca::Agent::towards_goal(r.position, r.velocity, r.radius, pad, r.v_pref, obs.goal);
         let others: Vec<orca::Neighbor> = obs
             .humans
             .iter()

@@ -49,6 +49,7 @@ fi
 OUT="$ROOT/bench/out"
 mkdir -p "$OUT"
 
+REVISION="git $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . ':!docs' 2>/dev/null || echo ' with uncommitted changes in the tree')"
 cargo build --release -p crowdnav --bin solver-bench
 LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
 "$CARGO_TARGET_DIR/release/solver-bench" --cases "$CASES" --repeat "$REPEAT" \
@@ -57,5 +58,5 @@ LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
     --repeat "$IPOPT_REPEAT" --ipopt "tol=$IPOPT_TOL" --ipopt "constr_viol_tol=$IPOPT_TOL"
 LOAD_AFTER="$(cut -d' ' -f1-3 /proc/loadavg)"
 "$VENV/bin/python" bench/report.py --ours "$OUT/ours.json" --ipopt "$OUT/ipopt.json" \
-    --command "$COMMAND" --load-before "$LOAD_BEFORE" --load-after "$LOAD_AFTER" \
+    --command "$COMMAND" --revision "$REVISION" --load-before "$LOAD_BEFORE" --load-after "$LOAD_AFTER" \
     "${DOCS[@]}" | tee "$OUT/report.md"

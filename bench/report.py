@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import sys
 
 import numpy as np
@@ -141,6 +142,13 @@ def status_lines(rows):
     ]
 
 
+def our_tolerances(ours):
+    fields = dict(re.findall(r"(\w+): ([^,}]+)", ours.get("settings", "")))
+    names = [("tol_stationarity", "stationarity"), ("tol_feasibility", "feasibility"),
+             ("tol_complementarity", "complementarity"), ("qp_tol", "QP tolerance")]
+    return ", ".join(f"{label} {fields[k].strip()}" for k, label in names if k in fields)
+
+
 def section(args, ours, ipopt, groups):
     rows = groups[-1][2]
     n_cpu, model = machine()
@@ -168,12 +176,13 @@ def section(args, ours, ipopt, groups):
         "`warm_start_init_point yes`, multipliers in CasADi's signs), or the cold initial guess "
         "(IPOPT cold: `x_k = x_init`, `u = 0`, `zeta = 0`, the fixtures' guess).",
         "",
-        f"- Ours: closed-loop `SqpSettings` (`registry::settings()`, KKT tolerances 1e-6); RTI is "
+        f"- Ours: closed-loop `SqpSettings` (`registry::settings()`: {our_tolerances(ours)}); RTI is "
         f"the same with `SqpMode::Rti` (one QP, full step) from the same start. Wall time of "
         f"`OcpSolver::solve()` (`Instant`), median over {ours['repeat']} replays of each instance "
         f"(repetitions in the outer loop). The replay restores the primal point and the "
         f"constraint multipliers but starts the bound multipliers at zero; it reproduces the "
         f"closed-loop status and u0 (to 1e-9) on {replay_same} of {len(rows)} instances.",
+        f"- Source: {args.revision}.",
         f"- IPOPT 3.14 through CasADi 3.8.2 `nlpsol` (MUMPS, SX functions evaluated by CasADi's "
         f"virtual machine, not compiled C), options {ipopt_opts}; IPOPT's own `t_wall_total`, "
         f"median over {ipopt['repeat']} solve(s) per instance.",
@@ -192,7 +201,12 @@ def section(args, ours, ipopt, groups):
     lines += ["", "First-input agreement (max |du0| over both components) and per-instance time "
               "ratios:", ""]
     lines += agreement_table(groups)
-    lines += ["", "Statuses over all instances:", ""]
+    lines += ["", "Where |du0| > 1e-3 both solvers report success but stopped at different points: "
+              "either different local minima of the non-convex problem or the looseness of our "
+              "stationarity test, which is relative to max(1, ||grad f||_inf) and so coarse when "
+              "the exact-penalty weight dominates the gradient (soft specs); the instances are "
+              "not examined one by one here.", ""]
+    lines += ["Statuses over all instances:", ""]
     lines += status_lines(rows)
     lines.append("")
     return "\n".join(lines)
@@ -219,6 +233,7 @@ def main():
     ap.add_argument("--ours", required=True)
     ap.add_argument("--ipopt", required=True)
     ap.add_argument("--command", default="bash bench/compare.sh")
+    ap.add_argument("--revision", default="?", help="source revision the binary was built from")
     ap.add_argument("--load-before", default="?")
     ap.add_argument("--load-after", default="?")
     ap.add_argument("--docs", help="markdown file whose section is replaced (or appended)")

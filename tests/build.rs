@@ -2,6 +2,9 @@
 //!
 //! The files are large and compiled without optimisation: they serve as a reference, and `-O0`
 //! keeps both the build short and the floating-point evaluation order as written.
+//! `CASADI_TWINS_OPT=2` (or 1, 3) compiles them at that optimisation level instead, for the
+//! timing comparison of `benches/derivatives.rs`; the level is passed on to the crate as the
+//! compile-time variable `CASADI_TWINS_OPT`.
 
 use std::path::PathBuf;
 use std::thread;
@@ -9,6 +12,8 @@ use std::thread;
 fn main() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../codegen/generated");
     println!("cargo:rerun-if-changed={}", dir.display());
+    println!("cargo:rerun-if-env-changed=CASADI_TWINS_OPT");
+    println!("cargo:rustc-env=CASADI_TWINS_OPT={}", opt_level());
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .expect("codegen/generated is readable")
         .map(|e| e.expect("directory entry").path())
@@ -38,9 +43,20 @@ fn main() {
     base().objects(objects).compile("casadi_twins");
 }
 
+/// Optimisation level of the C twins: 0 unless `CASADI_TWINS_OPT` is 1, 2 or 3.
+fn opt_level() -> u32 {
+    match std::env::var("CASADI_TWINS_OPT").as_deref() {
+        Ok("1") => 1,
+        Ok("2") => 2,
+        Ok("3") => 3,
+        Ok("0") | Err(_) => 0,
+        Ok(other) => panic!("CASADI_TWINS_OPT must be 0, 1, 2 or 3, got {other:?}"),
+    }
+}
+
 fn base() -> cc::Build {
     let mut b = cc::Build::new();
-    b.opt_level(0)
+    b.opt_level(opt_level())
         .debug(false)
         .warnings(false)
         .cargo_metadata(true);

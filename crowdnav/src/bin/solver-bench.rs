@@ -22,7 +22,7 @@
 use clap::Parser;
 use crowdnav::env::{Env, EnvConfig};
 use crowdnav::scenario::Phase;
-use ocp_runtime::{Nlp, OcpModel, OcpNlp, OcpSolver, SqpMode, SqpSettings, SolveStatus};
+use ocp_runtime::{Nlp, OcpModel, OcpNlp, OcpSolver, SolveStatus, SqpMode, SqpSettings};
 use problems::controller::{Action, Observation};
 use problems::double_integrator::{DiMpcDc, DiMpcDcbf, DiOurs, DiScmpcCbf};
 use problems::registry::{self, Kind, Robot};
@@ -110,12 +110,9 @@ fn robot_name(robot: Robot) -> &'static str {
 fn write_state(robot: Robot, obs: &Observation<'_>, x: &mut [f64]) {
     let r = &obs.robot;
     match robot {
-        Robot::DoubleIntegrator => x.copy_from_slice(&[
-            r.position[0],
-            r.position[1],
-            r.velocity[0],
-            r.velocity[1],
-        ]),
+        Robot::DoubleIntegrator => {
+            x.copy_from_slice(&[r.position[0], r.position[1], r.velocity[0], r.velocity[1]])
+        }
         Robot::Unicycle => x.copy_from_slice(&[r.position[0], r.position[1], r.heading]),
     }
 }
@@ -393,9 +390,7 @@ fn main() {
                 (Robot::DoubleIntegrator, Kind::Ours) => closed_loop::<DiOurs>(robot, kind, g, c),
                 (Robot::Unicycle, Kind::MpcDc) => closed_loop::<UniMpcDc>(robot, kind, g, c),
                 (Robot::Unicycle, Kind::MpcDcbf) => closed_loop::<UniMpcDcbf>(robot, kind, g, c),
-                (Robot::Unicycle, Kind::ScmpcCbf) => {
-                    closed_loop::<UniScmpcCbf>(robot, kind, g, c)
-                }
+                (Robot::Unicycle, Kind::ScmpcCbf) => closed_loop::<UniScmpcCbf>(robot, kind, g, c),
                 (Robot::Unicycle, Kind::Ours) => closed_loop::<UniOurs>(robot, kind, g, c),
             };
             eprintln!(
@@ -555,10 +550,16 @@ fn main() {
             let idx: Vec<usize> = (0..all.len())
                 .filter(|&i| all[i].robot == robot && all[i].kind == kind)
                 .collect();
-            groups.push((format!("{:<18} {:<10}", robot_name(robot), kind.name()), idx));
+            groups.push((
+                format!("{:<18} {:<10}", robot_name(robot), kind.name()),
+                idx,
+            ));
         }
     }
-    groups.push((format!("{:<18} {:<10}", "all", ""), (0..all.len()).collect()));
+    groups.push((
+        format!("{:<18} {:<10}", "all", ""),
+        (0..all.len()).collect(),
+    ));
     for (label, idx) in &groups {
         let ts: Vec<f64> = idx.iter().map(|&i| median(&sqp[i].times)).collect();
         let tr: Vec<f64> = idx.iter().map(|&i| median(&rti[i].times)).collect();

@@ -5,7 +5,7 @@
 //!
 //! Scenario (deterministic): CrowdNav-like circle crossing. The robot goes from (0, -4) to
 //! (0, 4); five walkers start on the circle of radius 4 (with noise) and walk at constant
-//! velocity towards the diametrically opposite point. Time step 0.25 s, tuning of
+//! velocity towards the diametrically opposite point. Time step 0.2 s (the paper's), tuning of
 //! `registry::tuning(DoubleIntegrator, Ours, gamma)`.
 //!
 //! ```text
@@ -24,7 +24,7 @@ use problems::registry::{self, Kind, Robot};
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-const DT: f64 = 0.25;
+const DT: f64 = 0.2;
 const RADIUS: f64 = 4.0;
 
 /// Deterministic pseudo-random numbers in [0, 1).
@@ -246,6 +246,15 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
                 .unwrap(),
         ),
     ];
+    v.push((
+        "gauss-newton",
+        b().hessian(ocp_runtime::HessianMode::GaussNewton)
+            .tol_stationarity(1e-4)
+            .tol_complementarity(1e-5)
+            .qp_tol(1e-7)
+            .build()
+            .unwrap(),
+    ));
     if let Ok(sel) = std::env::var("VARIANTS") {
         let names: Vec<&str> = sel.split(',').map(str::trim).collect();
         v.retain(|(n, _)| names.contains(n));

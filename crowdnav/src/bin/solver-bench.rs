@@ -202,7 +202,12 @@ fn closed_loop<M: OcpModel + Default>(
     let sh = solver.sqp().shape().clone();
     let mut out = Vec::new();
     for case in 0..cases {
-        let mut env = Env::new(EnvConfig::default(), Phase::Test, case).expect("test case");
+        // The paper's time step (CrowdNav's own default file says 0.25 s).
+        let config = EnvConfig {
+            time_step: 0.2,
+            ..EnvConfig::default()
+        };
+        let mut env = Env::new(config, Phase::Test, case).expect("test case");
         solver.reset_warm_start();
         let mut warm = false;
         let mut x = vec![0.0; nx];

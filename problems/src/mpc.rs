@@ -5,10 +5,11 @@
 //! predicts every human at constant velocity over the horizon (the paper's linear obstacle
 //! model), solves warm-started from the previous step's solution shifted by one stage, and returns
 //! the first input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
-//! solver failure and drops the warm start.
+//! solver failure and drops the warm start. A solve stopped by its iteration limit at a feasible
+//! point is not a failure (see [`usable`]).
 
 use crate::controller::{Action, Controller, Decision, Observation};
-use ocp_runtime::{OcpModel, OcpSolver, SqpSettings};
+use ocp_runtime::{OcpModel, OcpSolver, SolveStatus, SqpSettings};
 use std::time::Instant;
 
 /// How a robot model maps observations to the model's state and inputs to actions.
@@ -168,6 +169,20 @@ impl<M: OcpModel> MpcController<M> {
     }
 }
 
+/// Whether a solve's first input may be applied.
+///
+/// A converged solve may. So may one stopped by the iteration or time limit at a point that
+/// satisfies every constraint to the feasibility tolerance: all hard safety constraints hold there
+/// exactly as at a converged point, only optimality is not yet certified (the usual real-time
+/// MPC practice). Anything else (infeasible, numerical failure, invalid input) brakes.
+pub fn usable(status: SolveStatus, feasibility: f64, tol_feasibility: f64) -> bool {
+    match status {
+        SolveStatus::Solved => true,
+        SolveStatus::MaxIterations | SolveStatus::TimeLimit => feasibility <= tol_feasibility,
+        _ => false,
+    }
+}
+
 impl<M: OcpModel + Send> Controller for MpcController<M> {
     fn name(&self) -> &str {
         &self.name
@@ -183,7 +198,14 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         if self.warm {
             self.solver.shift_warm_start();
         }
-        let ok = self.load(obs) && self.solver.solve().status.is_ok();
+        let ok = self.load(obs) && {
+            let r = self.solver.solve();
+            usable(
+                r.status,
+                r.kkt.feasibility,
+                self.solver.sqp().settings().tol_feasibility,
+            )
+        };
         let solve_time = Some(start.elapsed());
         if ok {
             self.warm = true;
@@ -200,6 +222,27 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
                 solver_failed: true,
                 solve_time,
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_feasible_points_are_usable() {
+        assert!(usable(SolveStatus::Solved, 1.0, 1e-6));
+        assert!(usable(SolveStatus::MaxIterations, 1e-7, 1e-6));
+        assert!(usable(SolveStatus::TimeLimit, 1e-6, 1e-6));
+        assert!(!usable(SolveStatus::MaxIterations, 1e-3, 1e-6));
+        assert!(!usable(SolveStatus::MaxIterations, f64::NAN, 1e-6));
+        for s in [
+            SolveStatus::Infeasible,
+            SolveStatus::NumericalError,
+            SolveStatus::InvalidInput,
+        ] {
+            assert!(!usable(s, 0.0, 1e-6));
         }
     }
 }

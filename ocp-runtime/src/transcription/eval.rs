@@ -431,15 +431,28 @@ impl<M: OcpModel> Nlp for OcpNlp<M> {
     }
 
     fn initial_guess(&mut self, z: &mut [f64]) {
-        // Roll the dynamics out from x_init with the inputs nearest to zero inside their
-        // bounds; slacks just large enough to satisfy the soft rows.
+        // Roll the dynamics out from x_init with the inputs nearest to zero strictly inside
+        // their bounds (pushed in by a tenth of a finite range, else by 1e-2 * max(1, |bound|)):
+        // an input on its bound can make the linearisation degenerate (a unicycle at v = 0
+        // cannot turn to first order). Slacks just large enough to satisfy the soft rows.
         let d = self.d;
         z.fill(0.0);
         let p = &self.par.p;
         for b in self.lay.input_bounds {
             let lo = b.lower.map_or(f64::NEG_INFINITY, |s| s.value(p));
             let hi = b.upper.map_or(f64::INFINITY, |s| s.value(p));
-            let u = 0.0f64.max(lo).min(hi);
+            let push = |v: f64| {
+                if (hi - lo).is_finite() {
+                    0.1 * (hi - lo)
+                } else {
+                    1e-2 * v.abs().max(1.0)
+                }
+            };
+            let u = if lo <= hi {
+                0.0f64.max(lo + push(lo)).min(hi - push(hi))
+            } else {
+                0.0
+            };
             for k in 0..d.n {
                 z[k * d.nxu + d.nx + b.index] = if u.is_finite() { u } else { 0.0 };
             }

@@ -496,7 +496,11 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         let (m_eq, m) = (self.shape.m_eq, self.c.len());
         for (k, y) in self.bs[..m].iter_mut().enumerate() {
             let v = self.lq[k] / w;
-            *y = if k < m_eq { v.clamp(-1.0, 1.0) } else { v.clamp(0.0, 1.0) };
+            *y = if k < m_eq {
+                v.clamp(-1.0, 1.0)
+            } else {
+                v.clamp(0.0, 1.0)
+            };
         }
         // r = -grad theta = J' y.
         self.r.fill(0.0);

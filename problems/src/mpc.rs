@@ -60,6 +60,7 @@ pub struct MpcController<M: OcpModel> {
     goal_index: [usize; 2],
     dt_index: usize,
     x0: Vec<f64>,
+    order: Vec<usize>,
     warm: bool,
 }
 
@@ -127,6 +128,7 @@ impl<M: OcpModel> MpcController<M> {
             goal_index,
             dt_index,
             x0,
+            order: Vec::new(),
             warm: false,
         })
     }
@@ -148,11 +150,22 @@ impl<M: OcpModel> MpcController<M> {
         {
             return false;
         }
+        // The model has a fixed number of obstacle slots: with more humans than slots the
+        // nearest ones are kept; empty slots are parked far away so they never bind.
+        let p = obs.robot.position;
+        let dist = |h: &crate::controller::Human| {
+            (h.position[0] - p[0]).hypot(h.position[1] - p[1]) - h.radius
+        };
+        self.order.clear();
+        self.order.extend(0..obs.humans.len());
+        if obs.humans.len() > layout.obstacles {
+            self.order
+                .sort_by(|&a, &b| dist(&obs.humans[a]).total_cmp(&dist(&obs.humans[b])));
+        }
         for k in 0..=layout.horizon {
             let t = k as f64 * obs.time_step;
             for i in 0..layout.obstacles {
-                // Humans beyond those observed are parked far away so they never bind.
-                let o = match obs.humans.get(i) {
+                let o = match self.order.get(i).map(|&j| &obs.humans[j]) {
                     Some(h) => [
                         h.position[0] + t * h.velocity[0],
                         h.position[1] + t * h.velocity[1],

@@ -167,7 +167,7 @@ def section(args, ours, ipopt, groups):
         f"    {args.command}",
         "",
         f"Setting: closed-loop CrowdNav episodes (test cases 0..{ours['cases'] - 1}, 5 humans, "
-        f"time step 0.25 s, N = 10) for both robots and the four MPC controllers "
+        f"time step 0.2 s, N = 10) for both robots and the four MPC controllers "
         f"(gamma = {ours['gamma']:.2f} where the controller has one), driven by `OcpSolver` as in "
         "`problems/src/mpc.rs` (shifted warm start, constant-velocity prediction, brake and cold "
         f"restart after a failure). Every MPC instance met ({len(rows)}, of which {cold_starts} "

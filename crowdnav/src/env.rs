@@ -225,9 +225,9 @@ impl Env {
             .collect();
         if self.config.robot_visible {
             others.push(orca::Neighbor {
-                position: V2::from_f64(self.robot.position),
-                velocity: V2::from_f64(self.robot.velocity),
-                radius: (self.robot.radius + pad) as f32,
+                position: V2::from_f64(self.robot.state.position),
+                velocity: V2::from_f64(self.robot.state.velocity),
+                radius: (self.robot.state.radius + pad) as f32,
             });
         }
         orca::new_velocity(&agent, &others, &self.orca).to_f64()
@@ -241,7 +241,7 @@ impl Env {
             .collect();
 
         let rv = self.robot.step_velocity(action, dt);
-        let rp = self.robot.position;
+        let rp = self.robot.state.position;
         let mut collision = false;
         let mut dmin = f64::INFINITY;
         for h in &self.humans {
@@ -251,8 +251,9 @@ impl Env {
             let vy = h.velocity[1] - rv[1];
             let ex = px + vx * dt;
             let ey = py + vy * dt;
-            let clearance =
-                point_to_segment_dist(px, py, ex, ey, 0.0, 0.0) - h.radius - self.robot.radius;
+            let clearance = point_to_segment_dist(px, py, ex, ey, 0.0, 0.0)
+                - h.radius
+                - self.robot.state.radius;
             if clearance < 0.0 {
                 collision = true;
             }
@@ -260,7 +261,8 @@ impl Env {
         }
 
         let end = self.robot.next_position(action, dt);
-        let reaching_goal = norm(end[0] - self.goal[0], end[1] - self.goal[1]) < self.robot.radius;
+        let reaching_goal =
+            norm(end[0] - self.goal[0], end[1] - self.goal[1]) < self.robot.state.radius;
 
         let outcome = if self.global_time >= self.config.time_limit - 1.0 {
             Outcome::Timeout

@@ -41,7 +41,7 @@ pub struct Snapshot {
 impl Snapshot {
     /// The current state of `env`.
     pub fn of(env: &Env) -> Snapshot {
-        let r = &env.robot;
+        let r = &env.robot.state;
         Snapshot {
             time: env.global_time,
             robot: [

@@ -19,7 +19,7 @@ pub fn row_title(row: &Row) -> String {
 /// The scene of case `case` (radii and goal), from a fresh environment.
 pub fn scene(env: &Env) -> Scene {
     Scene {
-        robot_radius: env.robot.radius,
+        robot_radius: env.robot.state.radius,
         human_radii: env.humans.iter().map(|h| h.radius).collect(),
         goal: env.goal(),
         time_step: env.config().time_step,

@@ -27,46 +27,32 @@ pub enum RobotModel {
     Unicycle,
 }
 
-/// The robot's physical state.
+/// The robot's physical state: exactly what a controller observes ([`RobotState`]), moved by
+/// the integration rules of this module.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotBody {
-    /// Position (m).
-    pub position: [f64; 2],
-    /// Velocity (m/s).
-    pub velocity: [f64; 2],
-    /// Heading (rad).
-    pub heading: f64,
-    /// Forward speed (m/s).
-    pub speed: f64,
-    /// Radius (m).
-    pub radius: f64,
-    /// Preferred speed (m/s).
-    pub v_pref: f64,
+    /// Position, velocity, heading, speed, radius and preferred speed.
+    pub state: RobotState,
 }
 
 impl RobotBody {
     /// A robot at rest at `position` facing `heading`.
     pub fn at_rest(position: [f64; 2], heading: f64, radius: f64, v_pref: f64) -> Self {
         RobotBody {
-            position,
-            velocity: [0.0, 0.0],
-            heading,
-            speed: 0.0,
-            radius,
-            v_pref,
+            state: RobotState {
+                position,
+                velocity: [0.0, 0.0],
+                heading,
+                speed: 0.0,
+                radius,
+                v_pref,
+            },
         }
     }
 
     /// The state as a controller sees it.
     pub fn state(&self) -> RobotState {
-        RobotState {
-            position: self.position,
-            velocity: self.velocity,
-            heading: self.heading,
-            speed: self.speed,
-            radius: self.radius,
-            v_pref: self.v_pref,
-        }
+        self.state
     }
 
     /// The step velocity (displacement over `dt`, divided by `dt`) that `action` produces.
@@ -74,26 +60,28 @@ impl RobotBody {
         match *action {
             Action::Velocity(v) => v,
             Action::Acceleration(a) => [
-                self.velocity[0] + 0.5 * a[0] * dt,
-                self.velocity[1] + 0.5 * a[1] * dt,
+                self.state.velocity[0] + 0.5 * a[0] * dt,
+                self.state.velocity[1] + 0.5 * a[1] * dt,
             ],
-            Action::Unicycle { v, .. } => [v * self.heading.cos(), v * self.heading.sin()],
+            Action::Unicycle { v, .. } => {
+                [v * self.state.heading.cos(), v * self.state.heading.sin()]
+            }
             Action::Brake => [0.0, 0.0],
         }
     }
 
     /// The end-of-step position `action` leads to.
     pub fn next_position(&self, action: &Action, dt: f64) -> [f64; 2] {
-        let p = self.position;
+        let p = self.state.position;
         match *action {
             Action::Velocity(v) => [p[0] + v[0] * dt, p[1] + v[1] * dt],
             Action::Acceleration(a) => [
-                p[0] + self.velocity[0] * dt + 0.5 * a[0] * dt * dt,
-                p[1] + self.velocity[1] * dt + 0.5 * a[1] * dt * dt,
+                p[0] + self.state.velocity[0] * dt + 0.5 * a[0] * dt * dt,
+                p[1] + self.state.velocity[1] * dt + 0.5 * a[1] * dt * dt,
             ],
             Action::Unicycle { v, .. } => [
-                p[0] + dt * v * self.heading.cos(),
-                p[1] + dt * v * self.heading.sin(),
+                p[0] + dt * v * self.state.heading.cos(),
+                p[1] + dt * v * self.state.heading.sin(),
             ],
             Action::Brake => p,
         }
@@ -104,25 +92,28 @@ impl RobotBody {
         let next = self.next_position(action, dt);
         match *action {
             Action::Velocity(v) => {
-                self.velocity = v;
-                self.speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                self.state.velocity = v;
+                self.state.speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
             }
             Action::Acceleration(a) => {
-                self.velocity = [self.velocity[0] + a[0] * dt, self.velocity[1] + a[1] * dt];
-                let v = self.velocity;
-                self.speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                self.state.velocity = [
+                    self.state.velocity[0] + a[0] * dt,
+                    self.state.velocity[1] + a[1] * dt,
+                ];
+                let v = self.state.velocity;
+                self.state.speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
             }
             Action::Unicycle { v, omega } => {
-                self.velocity = [v * self.heading.cos(), v * self.heading.sin()];
-                self.speed = v;
-                self.heading += dt * omega;
+                self.state.velocity = [v * self.state.heading.cos(), v * self.state.heading.sin()];
+                self.state.speed = v;
+                self.state.heading += dt * omega;
             }
             Action::Brake => {
-                self.velocity = [0.0, 0.0];
-                self.speed = 0.0;
+                self.state.velocity = [0.0, 0.0];
+                self.state.speed = 0.0;
             }
         }
-        self.position = next;
+        self.state.position = next;
     }
 }
 
@@ -137,39 +128,41 @@ mod tests {
     #[test]
     fn double_integrator_is_exact_for_constant_acceleration() {
         let mut b = body();
-        b.velocity = [0.5, 0.0];
+        b.state.velocity = [0.5, 0.0];
         let a = Action::Acceleration([1.0, -2.0]);
         b.apply(&a, 0.2);
-        assert!((b.position[0] - (1.0 + 0.1 + 0.02)).abs() < 1e-15);
-        assert!((b.position[1] - (2.0 - 0.04)).abs() < 1e-15);
-        assert!((b.velocity[0] - 0.7).abs() < 1e-15 && (b.velocity[1] + 0.4).abs() < 1e-15);
+        assert!((b.state.position[0] - (1.0 + 0.1 + 0.02)).abs() < 1e-15);
+        assert!((b.state.position[1] - (2.0 - 0.04)).abs() < 1e-15);
+        assert!(
+            (b.state.velocity[0] - 0.7).abs() < 1e-15 && (b.state.velocity[1] + 0.4).abs() < 1e-15
+        );
     }
 
     #[test]
     fn unicycle_moves_along_pre_step_heading() {
         let mut b = body();
         b.apply(&Action::Unicycle { v: 1.0, omega: 1.0 }, 0.5);
-        assert_eq!(b.position, [1.5, 2.0]);
-        assert_eq!(b.heading, 0.5);
-        assert_eq!(b.velocity, [1.0, 0.0]);
+        assert_eq!(b.state.position, [1.5, 2.0]);
+        assert_eq!(b.state.heading, 0.5);
+        assert_eq!(b.state.velocity, [1.0, 0.0]);
     }
 
     #[test]
     fn brake_stops_in_place() {
         let mut b = body();
-        b.velocity = [0.3, 0.4];
+        b.state.velocity = [0.3, 0.4];
         let sv = b.step_velocity(&Action::Brake, 0.2);
         b.apply(&Action::Brake, 0.2);
-        assert_eq!(b.position, [1.0, 2.0]);
-        assert_eq!(b.velocity, [0.0, 0.0]);
+        assert_eq!(b.state.position, [1.0, 2.0]);
+        assert_eq!(b.state.velocity, [0.0, 0.0]);
         assert_eq!(sv, [0.0, 0.0]);
     }
 
     #[test]
     fn step_velocity_is_displacement_over_dt() {
         let mut b = body();
-        b.velocity = [0.2, -0.1];
-        b.heading = 0.7;
+        b.state.velocity = [0.2, -0.1];
+        b.state.heading = 0.7;
         let dt = 0.25;
         for a in [
             Action::Velocity([0.3, 0.1]),
@@ -182,7 +175,7 @@ mod tests {
             let sv = b.step_velocity(&a, dt);
             let p = b.next_position(&a, dt);
             for i in 0..2 {
-                assert!((sv[i] - (p[i] - b.position[i]) / dt).abs() < 1e-12);
+                assert!((sv[i] - (p[i] - b.state.position[i]) / dt).abs() < 1e-12);
             }
         }
     }

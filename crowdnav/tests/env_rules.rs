@@ -33,7 +33,7 @@ fn timeout_fires_on_step_122_at_dt_0_2() {
         }
     }
     assert_eq!(steps, 122);
-    assert_eq!(env.robot.position, [0.0, -4.0]);
+    assert_eq!(env.robot.state.position, [0.0, -4.0]);
 }
 
 #[test]

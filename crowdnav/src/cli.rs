@@ -5,6 +5,7 @@ use crate::env::EnvConfig;
 use crate::scenario::{Crossing, Phase, ScenarioConfig};
 use crate::table::DEFAULT_GAMMAS;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use ocp_runtime::SqpMode;
 use problems::registry::Robot;
 use std::path::PathBuf;
 
@@ -133,6 +134,36 @@ pub struct EnvArgs {
     /// e.g. `--set a_max=2 --set alpha=1000`. Names are those of docs/controllers.md.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_override)]
     pub overrides: Vec<(String, f64)>,
+    /// How the MPC controllers solve their problem at each control step.
+    #[arg(long, value_enum, default_value = "sqp")]
+    pub solver: SolverArg,
+}
+
+/// `--solver`: the iteration scheme of the MPC controllers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverArg {
+    /// Full SQP, iterated to the KKT tolerances (the paper's tables).
+    Sqp,
+    /// One real-time iteration (a single QP and a full step) per control step.
+    Rti,
+}
+
+impl SolverArg {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverArg::Sqp => "sqp",
+            SolverArg::Rti => "rti",
+        }
+    }
+
+    /// The runtime's iteration scheme.
+    pub fn mode(self) -> SqpMode {
+        match self {
+            SolverArg::Sqp => SqpMode::Full,
+            SolverArg::Rti => SqpMode::Rti,
+        }
+    }
 }
 
 fn parse_override(s: &str) -> Result<(String, f64), String> {

@@ -44,6 +44,7 @@ pub fn run_config(env: &EnvArgs) -> Result<RunConfig, CliError> {
         env: env.config()?,
         phase: env.phase(),
         overrides: env.overrides.clone(),
+        mode: env.solver.mode(),
     })
 }
 
@@ -84,8 +85,9 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
 
     print!("{}", report::format_table(&results));
     println!(
-        "{} rows x {cases} cases in {wall:.3} s with {jobs} jobs; wrote {}/cases.jsonl and summary.csv",
+        "{} rows x {cases} cases in {wall:.3} s with {jobs} jobs, MPC solver {}; wrote {}/cases.jsonl and summary.csv",
         rows.len(),
+        a.env.solver.name(),
         out.display()
     );
     Ok(())

@@ -1,6 +1,7 @@
 //! Controllers by name: the ORCA baseline of this crate and the MPC controllers of `problems`.
 
 use crate::orca_policy::OrcaPolicy;
+use ocp_runtime::SqpMode;
 use problems::controller::Controller;
 use problems::registry::{self, Kind, RegistryError, Robot};
 use std::fmt;
@@ -82,21 +83,21 @@ impl ControllerKind {
     }
 
     /// A fresh instance for `robot` (gamma only where [`Self::uses_gamma`]), with the MPC
-    /// tuning `overrides` (ignored by ORCA).
+    /// tuning `overrides` and iteration scheme `mode` (both ignored by ORCA).
     pub fn build(
         self,
         robot: Robot,
         gamma: Option<f64>,
         overrides: &[(String, f64)],
+        mode: SqpMode,
     ) -> Result<Box<dyn Controller>, ControllerError> {
         if let Some(g) = gamma {
             check_gamma(g)?;
         }
         match self {
             ControllerKind::Orca => Ok(Box::new(OrcaPolicy::new())),
-            ControllerKind::Mpc(k) => {
-                registry::build_tuned(robot, k, gamma, overrides).map_err(ControllerError::Registry)
-            }
+            ControllerKind::Mpc(k) => registry::build_tuned(robot, k, gamma, overrides, mode)
+                .map_err(ControllerError::Registry),
         }
     }
 }

@@ -6,6 +6,7 @@ use crate::env::{Env, EnvConfig, EnvError};
 use crate::episode::{run_episode, EpisodeOutcome, EpisodeResult};
 use crate::scenario::Phase;
 use indicatif::{ProgressBar, ProgressStyle};
+use ocp_runtime::SqpMode;
 use problems::registry::Robot;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -52,6 +53,8 @@ pub struct RunConfig {
     pub phase: Phase,
     /// Overrides of the MPC controllers' tuning (`NAME=VALUE`).
     pub overrides: Vec<(String, f64)>,
+    /// How the MPC controllers solve each step: full SQP or one real-time iteration.
+    pub mode: SqpMode,
 }
 
 /// Why a run could not be done.
@@ -75,9 +78,9 @@ pub fn run_case(
     case: u32,
     record: bool,
 ) -> Result<EpisodeResult, RunError> {
-    let mut controller = row
-        .controller
-        .build(config.robot, row.gamma, &config.overrides)?;
+    let mut controller =
+        row.controller
+            .build(config.robot, row.gamma, &config.overrides, config.mode)?;
     let mut env = Env::new(config.env, config.phase, case)?;
     Ok(run_episode(&mut env, controller.as_mut(), record))
 }
@@ -152,7 +155,7 @@ pub fn run_table(
 ) -> Result<Vec<RowResult>, RunError> {
     for row in rows {
         row.controller
-            .build(config.robot, row.gamma, &config.overrides)?;
+            .build(config.robot, row.gamma, &config.overrides, config.mode)?;
     }
     // Check the case range once before starting.
     if cases > 0 {

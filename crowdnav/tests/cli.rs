@@ -286,3 +286,45 @@ fn bad_tuning_override() {
         "not a number",
     );
 }
+
+#[test]
+fn solver_option_reaches_the_controllers() {
+    let run = |solver: &str| {
+        let out = crowdnav(&[
+            "run",
+            "--controller",
+            "Ours",
+            "--case",
+            "0",
+            "--solver",
+            solver,
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(text.contains("outcome success"), "{solver}: {text}");
+        // Everything but the timing lines, which differ from run to run.
+        text.lines()
+            .filter(|l| !l.starts_with("solve time"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    // One QP per step follows a different trajectory than SQP to convergence.
+    assert_ne!(run("sqp"), run("rti"));
+    assert_bad_input(
+        &[
+            "run",
+            "--controller",
+            "Ours",
+            "--case",
+            "0",
+            "--solver",
+            "newton",
+        ],
+        "newton",
+    );
+}

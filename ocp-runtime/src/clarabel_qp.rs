@@ -36,6 +36,7 @@ impl ClarabelQp {
             .tol_feas(s.qp_tol)
             .equilibrate_enable(s.qp_equilibrate)
             .iterative_refinement_enable(s.qp_iterative_refinement)
+            .max_step_fraction(s.qp_max_step_fraction)
             .build()
             .ok()
     }

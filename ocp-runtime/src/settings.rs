@@ -53,7 +53,8 @@ pub struct SqpSettings {
     pub max_iter: usize,
     /// Wall-time limit per call, if any.
     pub max_time: Option<Duration>,
-    /// Tolerance on the stationarity residual `||grad L||_inf / max(1, ||grad f||_inf)`.
+    /// Tolerance on the stationarity residual `||grad L||_inf / max(1, ||grad f||_inf / 100)`
+    /// (see [`KktResiduals::stationarity`](crate::KktResiduals::stationarity)).
     pub tol_stationarity: f64,
     /// Tolerance on the largest constraint violation (absolute, infinity norm).
     pub tol_feasibility: f64,
@@ -91,6 +92,9 @@ pub struct SqpSettings {
     pub qp_equilibrate: bool,
     /// Iterative refinement of the QP solver's linear systems.
     pub qp_iterative_refinement: bool,
+    /// Fraction of the distance to the cone boundary that one interior-point step may cover
+    /// (Clarabel's `max_step_fraction`).
+    pub qp_max_step_fraction: f64,
 }
 
 impl Default for SqpSettings {
@@ -117,6 +121,7 @@ impl Default for SqpSettings {
             qp_tol: 1e-9,
             qp_equilibrate: true,
             qp_iterative_refinement: false,
+            qp_max_step_fraction: 0.99,
         }
     }
 }
@@ -179,6 +184,9 @@ impl SqpSettings {
         if self.qp_max_iter == 0 {
             return err("qp_max_iter", "must be at least 1");
         }
+        if !(self.qp_max_step_fraction > 0.0 && self.qp_max_step_fraction < 1.0) {
+            return err("qp_max_step_fraction", "must lie in (0, 1)");
+        }
         Ok(())
     }
 }
@@ -237,6 +245,8 @@ impl SqpSettingsBuilder {
         qp_equilibrate: bool,
         /// See [`SqpSettings::qp_iterative_refinement`].
         qp_iterative_refinement: bool,
+        /// See [`SqpSettings::qp_max_step_fraction`].
+        qp_max_step_fraction: f64,
     }
 
     /// See [`SqpSettings::max_time`].

@@ -655,6 +655,10 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     }
 }
 
+/// Largest objective gradient entry below which stationarity is measured unscaled (IPOPT's
+/// `nlp_scaling_max_gradient`).
+const STATIONARITY_GRADIENT_SCALE: f64 = 100.0;
+
 /// Scaled KKT residuals (see [`KktResiduals`]); `r` is a work buffer of length `n`.
 #[allow(clippy::too_many_arguments)]
 pub fn kkt_residuals(
@@ -690,11 +694,12 @@ pub fn kkt_residuals(
     for (&ci, &li) in c[shape.m_eq..].iter().zip(&lam[shape.m_eq..]) {
         comp = comp.max((ci * li).abs()).max(-li);
     }
-    let gmax = g.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    let gmax = g.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let scale = (gmax / STATIONARITY_GRADIENT_SCALE).max(1.0);
     let rmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     let fix = |v: f64| if v.is_nan() { f64::INFINITY } else { v };
     KktResiduals {
-        stationarity: fix(rmax / gmax),
+        stationarity: fix(rmax / scale),
         feasibility: fix(feas),
         complementarity: fix(comp),
     }
@@ -715,4 +720,66 @@ pub fn inf_violation(c: &[f64], m_eq: usize) -> f64 {
     let (e, i) = c.split_at(m_eq);
     let a = e.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     i.iter().fold(a, |a, v| a.max(-v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nlp::SparsityPattern;
+
+    fn unconstrained(n: usize) -> NlpShape {
+        NlpShape {
+            n,
+            m_eq: 0,
+            m_in: 0,
+            lower_bounded: vec![],
+            upper_bounded: vec![],
+            jacobian: SparsityPattern::from_coords(0, n, &[]).0,
+            hessian: SparsityPattern::from_coords(n, n, &[]).0,
+            blocks: vec![0..n],
+        }
+    }
+
+    fn stationarity(g: &[f64]) -> f64 {
+        let shape = unconstrained(g.len());
+        let mut r = vec![0.0; g.len()];
+        let z = vec![0.0; g.len()];
+        kkt_residuals(&shape, &z, g, &[], &[], &[], &[], &[], &[], &[], &mut r).stationarity
+    }
+
+    #[test]
+    fn stationarity_is_unscaled_below_the_gradient_scale() {
+        // Without multipliers the residual is the gradient itself.
+        assert_eq!(stationarity(&[0.25, -40.0]), 40.0);
+        assert_eq!(stationarity(&[1e-3]), 1e-3);
+    }
+
+    #[test]
+    fn one_large_gradient_entry_scales_to_100_not_to_1() {
+        // A penalty weight of 5000 on one variable: the residual 0.5 on the other is measured
+        // as 0.5 / 50, not 0.5 / 5000.
+        let s = stationarity(&[0.5, 5000.0]);
+        assert!((s - 5000.0 / 50.0).abs() < 1e-12, "{s}");
+        let shape = unconstrained(2);
+        let mut r = vec![0.0; 2];
+        // Bound multiplier cancels the large entry exactly; the residual left is 0.5.
+        let shape_b = NlpShape {
+            lower_bounded: vec![1],
+            ..shape
+        };
+        let k = kkt_residuals(
+            &shape_b,
+            &[0.0, 0.0],
+            &[0.5, 5000.0],
+            &[],
+            &[],
+            &[0.0],
+            &[],
+            &[],
+            &[5000.0],
+            &[],
+            &mut r,
+        );
+        assert!((k.stationarity - 0.5 / 50.0).abs() < 1e-15, "{k:?}");
+    }
 }

@@ -72,7 +72,14 @@ pub enum InputError {
 /// Scaled KKT residuals at the returned point.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct KktResiduals {
-    /// `||grad f - J' lambda - mu_lower + mu_upper||_inf / max(1, ||grad f||_inf)`.
+    /// `||grad f - J' lambda - mu_lower + mu_upper||_inf / s` with
+    /// `s = max(1, ||grad f||_inf / 100)`.
+    ///
+    /// The scale is IPOPT's gradient-based objective scaling (an objective whose largest
+    /// gradient entry exceeds 100 is measured as if scaled down to 100), so that the tolerance
+    /// means the same as IPOPT's `tol`. A plain relative measure, `/ max(1, ||grad f||_inf)`,
+    /// would let one large exact-penalty weight (the gradient of `alpha * zeta` is `alpha`)
+    /// loosen the test on every other variable by that factor.
     pub stationarity: f64,
     /// Largest violation of an equality, an inequality or a bound.
     pub feasibility: f64,

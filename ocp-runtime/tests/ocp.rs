@@ -342,6 +342,13 @@ fn settings_are_validated() {
         .build()
         .unwrap_err();
     assert_eq!(e.field, "max_time");
+    for bad in [0.0, 1.0, f64::NAN] {
+        let e = SqpSettings::builder()
+            .qp_max_step_fraction(bad)
+            .build()
+            .unwrap_err();
+        assert_eq!(e.field, "qp_max_step_fraction");
+    }
     assert!(SqpSettings::builder().max_iter(5).tol(1e-7).build().is_ok());
 }
 

@@ -190,7 +190,10 @@ fn run(
                 r.elastic_iterations,
                 r.soc_iterations,
             ));
-            let u = if r.status == SolveStatus::Solved {
+            // Applied as `mpc::MpcController` applies it: converged, or a feasible iterate
+            // stopped by the iteration or time limit.
+            let u = if problems::mpc::usable(r.status, r.kkt.feasibility, settings.tol_feasibility)
+            {
                 warm = true;
                 [s.input(0)[0], s.input(0)[1]]
             } else {
@@ -228,6 +231,41 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
         ("defaults", SqpSettings::default()),
         ("registry::settings()", registry::settings()),
         ("qp_tol 1e-7", b().qp_tol(1e-7).build().unwrap()),
+        (
+            "registry::settings() max_iter 3",
+            SqpSettings {
+                max_iter: 3,
+                ..registry::settings()
+            },
+        ),
+        (
+            "registry::settings() max_iter 5",
+            SqpSettings {
+                max_iter: 5,
+                ..registry::settings()
+            },
+        ),
+        (
+            "registry::settings() rti",
+            SqpSettings {
+                mode: ocp_runtime::SqpMode::Rti,
+                ..registry::settings()
+            },
+        ),
+        (
+            "registry::settings() step 0.99",
+            SqpSettings {
+                qp_max_step_fraction: 0.99,
+                ..registry::settings()
+            },
+        ),
+        (
+            "registry::settings() step 0.999",
+            SqpSettings {
+                qp_max_step_fraction: 0.999,
+                ..registry::settings()
+            },
+        ),
         (
             "no SOC",
             b().second_order_correction(false).build().unwrap(),

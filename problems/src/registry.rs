@@ -2,7 +2,7 @@
 
 use crate::controller::Controller;
 use crate::mpc::{MpcController, ParamValue, RobotMap};
-use ocp_runtime::{OcpModel, SqpSettings};
+use ocp_runtime::{OcpModel, SqpMode, SqpSettings};
 use std::fmt;
 
 /// The robot model a controller drives.
@@ -154,19 +154,26 @@ pub fn tuning(
 ///
 /// Closed-loop settings, not the runtime's defaults: feasibility stays at `1e-6` (the CBF and
 /// bound rows are the safety guarantee), while the scaled stationarity is `1e-4`, the
-/// complementarity `1e-5` and the QP tolerance `1e-7`. In the closed-loop bench
-/// (`problems/benches/closed_loop.rs`, double-integrator "Ours") this takes 20 % fewer
+/// complementarity `1e-5` and the QP tolerance `1e-7`, and Clarabel may step 99.9 % of the way
+/// to the cone boundary instead of 99 %. In the closed-loop bench
+/// (`problems/benches/closed_loop.rs`, double-integrator "Ours") this takes about 30 % fewer
 /// interior-point iterations per control step than the defaults, with the same statuses and
-/// the same closed-loop outcome (goals reached, clearance); the price is a first input within
-/// about 0.07 m/s^2 (p99) of the fully converged one instead of 1e-3. See
-/// `docs/performance.md`.
+/// the same closed-loop outcome (goals reached, clearance); the first input stays within about
+/// 1e-3 (p99) of the fully converged one. See `docs/performance.md`.
 pub fn settings() -> SqpSettings {
     SqpSettings::builder()
         .tol_stationarity(1e-4)
         .tol_complementarity(1e-5)
         .qp_tol(1e-7)
+        .qp_max_step_fraction(0.999)
         .build()
         .unwrap_or_default()
+}
+
+/// [`settings`] with the iteration scheme `mode`: full SQP (the tables' default) or one
+/// real-time iteration per control step.
+pub fn settings_for(mode: SqpMode) -> SqpSettings {
+    SqpSettings { mode, ..settings() }
 }
 
 /// Builds the MPC controller `kind` for `robot`, with CBF decay rate `gamma` where it has one.
@@ -175,7 +182,7 @@ pub fn build(
     kind: Kind,
     gamma: Option<f64>,
 ) -> Result<Box<dyn Controller>, RegistryError> {
-    build_tuned(robot, kind, gamma, &[])
+    build_tuned(robot, kind, gamma, &[], SqpMode::Full)
 }
 
 /// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...).
@@ -184,11 +191,13 @@ pub fn build(
 /// `gamma`, `alpha`, `eta`) is an error, so a typo is never ignored; a safety parameter of
 /// another kind does not apply and is skipped, so one list serves a whole table.
 /// `gx`, `gy` and `dt` are written from each observation and cannot be overridden.
+/// `mode` chooses full SQP or one real-time iteration per step ([`settings_for`]).
 pub fn build_tuned(
     robot: Robot,
     kind: Kind,
     gamma: Option<f64>,
     overrides: &[(String, f64)],
+    mode: SqpMode,
 ) -> Result<Box<dyn Controller>, RegistryError> {
     use crate::double_integrator as di;
     use crate::unicycle as uni;
@@ -207,24 +216,26 @@ pub fn build_tuned(
         Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
         Robot::Unicycle => RobotMap::Unicycle,
     };
+    let settings = settings_for(mode);
     fn boxed<M: OcpModel + Send + 'static>(
         name: &str,
         map: RobotMap,
         model: M,
+        settings: SqpSettings,
         t: &[ParamValue],
     ) -> Result<Box<dyn Controller>, RegistryError> {
-        MpcController::new(name, map, model, settings(), t)
+        MpcController::new(name, map, model, settings, t)
             .map(|c| Box::new(c) as Box<dyn Controller>)
             .map_err(|e| RegistryError::Setup(e.to_string()))
     }
     match (robot, kind) {
-        (Robot::DoubleIntegrator, Kind::MpcDc) => boxed(name, map, di::DiMpcDc, &t),
-        (Robot::DoubleIntegrator, Kind::MpcDcbf) => boxed(name, map, di::DiMpcDcbf, &t),
-        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => boxed(name, map, di::DiScmpcCbf, &t),
-        (Robot::DoubleIntegrator, Kind::Ours) => boxed(name, map, di::DiOurs, &t),
-        (Robot::Unicycle, Kind::MpcDc) => boxed(name, map, uni::UniMpcDc, &t),
-        (Robot::Unicycle, Kind::MpcDcbf) => boxed(name, map, uni::UniMpcDcbf, &t),
-        (Robot::Unicycle, Kind::ScmpcCbf) => boxed(name, map, uni::UniScmpcCbf, &t),
-        (Robot::Unicycle, Kind::Ours) => boxed(name, map, uni::UniOurs, &t),
+        (Robot::DoubleIntegrator, Kind::MpcDc) => boxed(name, map, di::DiMpcDc, settings, &t),
+        (Robot::DoubleIntegrator, Kind::MpcDcbf) => boxed(name, map, di::DiMpcDcbf, settings, &t),
+        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => boxed(name, map, di::DiScmpcCbf, settings, &t),
+        (Robot::DoubleIntegrator, Kind::Ours) => boxed(name, map, di::DiOurs, settings, &t),
+        (Robot::Unicycle, Kind::MpcDc) => boxed(name, map, uni::UniMpcDc, settings, &t),
+        (Robot::Unicycle, Kind::MpcDcbf) => boxed(name, map, uni::UniMpcDcbf, settings, &t),
+        (Robot::Unicycle, Kind::ScmpcCbf) => boxed(name, map, uni::UniScmpcCbf, settings, &t),
+        (Robot::Unicycle, Kind::Ours) => boxed(name, map, uni::UniOurs, settings, &t),
     }
 }

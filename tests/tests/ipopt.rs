@@ -100,13 +100,14 @@ impl Summary {
 
 /// The SQP settings of every solve.
 ///
-/// The runtime's stationarity test is scaled, `||grad L||_inf / max(1, ||grad f||_inf)`, and
-/// `||grad f||_inf` reaches a few hundred on these problems (`alpha = 100`, `w_term = 10`), so
-/// the tolerance is set to `1e-9` for a converged point to meet the unscaled [`KKT_TOL`] that
-/// IPOPT's solutions (solved to `1e-10`) are held to. Iterations: up to 200.
+/// The runtime's stationarity test is scaled, `||grad L||_inf / max(1, ||grad f||_inf / 100)`,
+/// and `||grad f||_inf` reaches a few hundred on these problems (`alpha = 100`, `w_term = 10`),
+/// a scale of at most about 5, so the tolerance is set to `1e-7` for a converged point to meet
+/// the unscaled [`KKT_TOL`] that IPOPT's solutions (solved to `1e-10`) are held to.
+/// Iterations: up to 200.
 fn settings() -> SqpSettings {
     SqpSettings::builder()
-        .tol_stationarity(1e-9)
+        .tol_stationarity(1e-7)
         .max_iter(200)
         .build()
         .expect("settings")

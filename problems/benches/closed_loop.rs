@@ -247,22 +247,12 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
         ),
         (
             "registry::settings() rti",
-            SqpSettings {
-                mode: ocp_runtime::SqpMode::Rti,
-                ..registry::settings()
-            },
+            registry::settings_for(ocp_runtime::SqpMode::Rti),
         ),
         (
             "registry::settings() step 0.99",
             SqpSettings {
                 qp_max_step_fraction: 0.99,
-                ..registry::settings()
-            },
-        ),
-        (
-            "registry::settings() step 0.999",
-            SqpSettings {
-                qp_max_step_fraction: 0.999,
                 ..registry::settings()
             },
         ),

@@ -202,10 +202,9 @@ def section(args, ours, ipopt, groups):
               "ratios:", ""]
     lines += agreement_table(groups)
     lines += ["", "Where |du0| > 1e-3 both solvers report success but stopped at different points: "
-              "either different local minima of the non-convex problem or the looseness of our "
-              "stationarity test, which is relative to max(1, ||grad f||_inf) and so coarse when "
-              "the exact-penalty weight dominates the gradient (soft specs); the instances are "
-              "not examined one by one here.", ""]
+              "either different local minima of the non-convex problem or the different "
+              "tolerances (ours: the closed-loop stationarity 1e-4 and QP tolerance 1e-7; "
+              "IPOPT: the `tol` above); the instances are not examined one by one here.", ""]
     lines += ["Statuses over all instances:", ""]
     lines += status_lines(rows)
     lines.append("")

@@ -84,6 +84,12 @@ pub struct SqpSettings {
     pub elastic_penalty: f64,
     /// Largest weight of the elastic variables.
     pub elastic_penalty_max: f64,
+    /// Before declaring [`Infeasible`](crate::SolveStatus::Infeasible), restart once from the
+    /// iterate pushed strictly inside its bounds, with multipliers and penalties reset. This
+    /// escapes degenerate points of the violation on a bound (where the linearisation loses
+    /// rank, typically a cold start); it costs a second elastic phase on every truly
+    /// infeasible problem.
+    pub infeasibility_restart: bool,
     /// Maximum interior-point iterations of one QP.
     pub qp_max_iter: u32,
     /// Absolute and relative gap and feasibility tolerance of the QP solver.
@@ -117,6 +123,7 @@ impl Default for SqpSettings {
             second_order_correction: true,
             elastic_penalty: 1e3,
             elastic_penalty_max: 1e8,
+            infeasibility_restart: true,
             qp_max_iter: 100,
             qp_tol: 1e-9,
             qp_equilibrate: true,
@@ -237,6 +244,8 @@ impl SqpSettingsBuilder {
         elastic_penalty: f64,
         /// See [`SqpSettings::elastic_penalty_max`].
         elastic_penalty_max: f64,
+        /// See [`SqpSettings::infeasibility_restart`].
+        infeasibility_restart: bool,
         /// See [`SqpSettings::qp_max_iter`].
         qp_max_iter: u32,
         /// See [`SqpSettings::qp_tol`].

@@ -18,7 +18,8 @@
 //! - the elastic QP at its largest weight predicts no decrease of the violation, or
 //! - the violation fell by less than 0.1 % in each of 10 consecutive elastic iterations.
 //!
-//! The first time this happens in a solve, the iterate is pushed strictly inside its bounds
+//! The first time this happens in a solve (if [`SqpSettings::infeasibility_restart`] is on, the
+//! default), the iterate is pushed strictly inside its bounds
 //! (by `min(1e-2 max(1, |bound|), 1e-2 range)`, as interior-point methods do), the
 //! multipliers, penalty and elastic weight are reset, and the iteration continues: a start
 //! on a bound can be a degenerate stationary point of the violation (a linearisation that
@@ -347,7 +348,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                         && theta - theta_lin <= 1e-6 * theta.max(1.0);
                     let stalled = stall >= STALL_ITERATIONS;
                     if kkt_point || no_decrease || stalled {
-                        if !pushed {
+                        if !pushed && st.infeasibility_restart {
                             // Once per solve: the iterate may sit on a degenerate point of
                             // the violation (e.g. on a bound where the linearisation loses
                             // rank); restart from a point strictly inside the bounds.

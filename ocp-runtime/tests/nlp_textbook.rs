@@ -301,13 +301,12 @@ fn infeasible_nlp_is_reported() {
     assert!((s.primal()[0] - 1.0).abs() < 1e-6 && (s.primal()[1] - 1.0).abs() < 1e-6);
 }
 
-#[test]
-fn degenerate_start_on_a_bound_is_not_infeasible() {
-    // min (x1 - 0.1)^2 + (x2 - 0.1)^2  s.t.  x1 x2 = 0.005,  0 <= x1 <= 2, from (0, 0) (a
-    // speed on its lower bound times a heading): x* = (a, a), a = sqrt(0.005). At the start
-    // the constraint's gradient vanishes, so the first QP is infeasible and no step reduces
-    // the linearised violation, yet the NLP is feasible.
-    let nlp = Dense::new(
+/// min (x1 - 0.1)^2 + (x2 - 0.1)^2  s.t.  x1 x2 = 0.005,  0 <= x1 <= 2, from (0, 0) (a
+/// speed on its lower bound times a heading): x* = (a, a), a = sqrt(0.005). At the start
+/// the constraint's gradient vanishes, so the first QP is infeasible and no step reduces
+/// the linearised violation, yet the NLP is feasible.
+fn degenerate_on_a_bound() -> Dense {
+    Dense::new(
         2,
         1,
         0,
@@ -319,13 +318,31 @@ fn degenerate_start_on_a_bound_is_not_infeasible() {
         |x, c| c[0] = x[0] * x[1] - 0.005,
         |x, j| j.copy_from_slice(&[x[1], x[0]]),
         |_, s, l, h| h.copy_from_slice(&[2.0 * s, -l[0], -l[0], 2.0 * s]),
-    );
-    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    )
+}
+
+#[test]
+fn degenerate_start_on_a_bound_is_not_infeasible() {
+    let mut s = SqpSolver::<_>::new(degenerate_on_a_bound(), settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     let a = 0.005f64.sqrt();
     let x = s.primal();
     assert!((x[0] - a).abs() < 1e-6 && (x[1] - a).abs() < 1e-6, "{x:?}");
+}
+
+#[test]
+fn without_the_restart_a_degenerate_start_is_declared_infeasible() {
+    // The same start with the restart from inside the bounds switched off: the stationary
+    // point of the violation at the start is taken for a minimiser. This is what the restart
+    // is for.
+    let st = SqpSettings {
+        infeasibility_restart: false,
+        ..settings()
+    };
+    let mut s = SqpSolver::<_>::new(degenerate_on_a_bound(), st).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
 }
 
 #[test]

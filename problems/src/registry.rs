@@ -160,12 +160,20 @@ pub fn tuning(
 /// interior-point iterations per control step than the defaults, with the same statuses and
 /// the same closed-loop outcome (goals reached, clearance); the first input stays within about
 /// 1e-3 (p99) of the fully converged one. See `docs/performance.md`.
+///
+/// No restart from inside the bounds before an `Infeasible` verdict
+/// ([`SqpSettings::infeasibility_restart`]). Measured in CrowdNav (500 cases, gamma 0.10):
+/// dropping it changed the outcome of no episode of Ours (unicycle) or MPC-D-CBF (double
+/// integrator), of 1 of unicycle MPC-D-CBF (S 0.468 -> 0.470) and of 8 of unicycle MPC-DC (S
+/// 0.400 both times), and cut the mean solve time of the hard controllers by 10-18 %: an
+/// infeasible verdict takes 7-13 instead of 12-18 SQP iterations.
 pub fn settings() -> SqpSettings {
     SqpSettings::builder()
         .tol_stationarity(1e-4)
         .tol_complementarity(1e-5)
         .qp_tol(1e-7)
         .qp_max_step_fraction(0.999)
+        .infeasibility_restart(false)
         .build()
         .unwrap_or_default()
 }

@@ -247,3 +247,26 @@ pub fn build_tuned(
         (Robot::Unicycle, Kind::Ours) => boxed(name, map, uni::UniOurs, settings, &t),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_loop_settings_build_and_differ_from_the_defaults() {
+        // `settings()` falls back to the defaults if its builder rejects a value; this catches
+        // such a silent fallback.
+        let s = settings();
+        assert!(s.validate().is_ok());
+        assert_ne!(s, SqpSettings::default());
+        assert_eq!(s.qp_max_step_fraction, 0.999);
+        assert_eq!(settings_for(SqpMode::Rti).mode, SqpMode::Rti);
+        assert_eq!(
+            SqpSettings {
+                mode: SqpMode::Full,
+                ..settings_for(SqpMode::Rti)
+            },
+            s
+        );
+    }
+}

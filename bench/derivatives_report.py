@@ -15,6 +15,8 @@ import json
 import os
 import sys
 
+from common import cpu_model, replace_section
+
 SECTION = "## Derivatives: macro vs CasADi C"
 POINTS = 64
 FUNCTIONS = [f"{f}_{w}" for f in ("dynamics", "stage_cost", "barrier")
@@ -24,30 +26,6 @@ FUNCTIONS = [f"{f}_{w}" for f in ("dynamics", "stage_cost", "barrier")
 def median_ns(path):
     with open(path) as fh:
         return json.load(fh)["median"]["point_estimate"]
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
-
-
-def replace_section(path, text):
-    with open(path) as fh:
-        doc = fh.read()
-    start = doc.find(SECTION + "\n")
-    if start < 0:
-        doc = doc.rstrip("\n") + "\n\n" + text
-    else:
-        end = doc.find("\n## ", start + len(SECTION))
-        doc = doc[:start] + text + ("\n" + doc[end + 1:] if end >= 0 else "")
-    with open(path, "w") as fh:
-        fh.write(doc)
 
 
 def main():
@@ -113,7 +91,7 @@ def main():
     text = "\n".join(lines)
     print(text)
     if args.docs:
-        replace_section(args.docs, text)
+        replace_section(args.docs, SECTION, text)
     return 0
 
 

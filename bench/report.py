@@ -22,6 +22,8 @@ import sys
 
 import numpy as np
 
+from common import cpu_model, replace_section
+
 SECTION = "## Solvers side by side (closed-loop instances)"
 
 
@@ -42,16 +44,7 @@ def du(a, b):
 
 
 def machine():
-    model = "unknown"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return os.cpu_count(), model
+    return os.cpu_count(), cpu_model()
 
 
 def build(ours, ipopt):
@@ -211,21 +204,6 @@ def section(args, ours, ipopt, groups):
     return "\n".join(lines)
 
 
-def replace_section(path, text):
-    with open(path) as fh:
-        doc = fh.read()
-    start = doc.find(SECTION + "\n")
-    if start < 0:
-        doc = doc.rstrip("\n") + "\n\n" + text
-    else:
-        end = doc.find("\n## ", start + len(SECTION))
-        doc = doc[:start] + text + (doc[end + 1:] if end >= 0 else "")
-        if end >= 0 and not text.endswith("\n\n"):
-            doc = doc.replace(text + "## ", text + "\n## ", 1)
-    with open(path, "w") as fh:
-        fh.write(doc)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawTextHelpFormatter)
@@ -245,7 +223,7 @@ def main():
     text = section(args, ours, ipopt, groups)
     print(text)
     if args.docs:
-        replace_section(args.docs, text)
+        replace_section(args.docs, SECTION, text)
         print(f"updated {args.docs} ({platform.node()})", file=sys.stderr)
     return 0
 

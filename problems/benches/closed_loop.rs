@@ -70,6 +70,18 @@ fn episode_crowd(rng: &mut Lcg) -> Vec<Walker> {
     crowd
 }
 
+/// Writes the state and the walkers' constant-velocity predictions over the horizon.
+fn load_step(s: &mut OcpSolver<DiOurs>, x: &[f64; 4], crowd: &[Walker], now: f64) {
+    s.set_initial_state(x).expect("state");
+    for k in 0..=s.layout().horizon {
+        let tk = now + k as f64 * DT;
+        for (i, w) in crowd.iter().enumerate() {
+            let o = [w.pos[0] + tk * w.vel[0], w.pos[1] + tk * w.vel[1], w.radius];
+            s.set_obstacle(k, i, &o).expect("obstacle");
+        }
+    }
+}
+
 #[derive(Default)]
 struct Stats {
     times: Vec<Duration>,
@@ -137,24 +149,10 @@ fn run(
             if warm {
                 s.shift_warm_start();
             }
-            s.set_initial_state(&x).expect("state");
-            for k in 0..=layout.horizon {
-                let tk = now + k as f64 * DT;
-                for (i, w) in crowd.iter().enumerate() {
-                    let o = [w.pos[0] + tk * w.vel[0], w.pos[1] + tk * w.vel[1], w.radius];
-                    s.set_obstacle(k, i, &o).expect("obstacle");
-                }
-            }
+            load_step(&mut s, &x, &crowd, now);
             let mut u_ref = None;
             if let Some(rs) = reference.as_deref_mut() {
-                rs.set_initial_state(&x).expect("state");
-                for k in 0..=layout.horizon {
-                    let tk = now + k as f64 * DT;
-                    for (i, w) in crowd.iter().enumerate() {
-                        let o = [w.pos[0] + tk * w.vel[0], w.pos[1] + tk * w.vel[1], w.radius];
-                        rs.set_obstacle(k, i, &o).expect("obstacle");
-                    }
-                }
+                load_step(rs, &x, &crowd, now);
                 if warm {
                     rs.set_warm_start(s.primal(), Some(s.multipliers()))
                         .expect("warm start");

@@ -451,6 +451,21 @@ fn main() {
         eprintln!("replay {}/{} done", rep + 1, args.repeat);
     }
 
+    // The fields every record of both outputs carries, merged into `rest`.
+    let with_header = |id: usize, inst: &Instance, mut rest: Value| {
+        if let Value::Object(m) = &mut rest {
+            m.extend([
+                ("id".to_string(), json!(id)),
+                ("spec".to_string(), json!(inst.spec)),
+                ("robot".to_string(), json!(robot_name(inst.robot))),
+                ("controller".to_string(), json!(inst.kind.name())),
+                ("case".to_string(), json!(inst.case)),
+                ("step".to_string(), json!(inst.step)),
+                ("cold_start".to_string(), json!(inst.cold)),
+            ]);
+        }
+        rest
+    };
     // Instances for bench_ipopt.py.
     let instances: Vec<Value> = all
         .iter()
@@ -462,46 +477,40 @@ fn main() {
                 .zip(&inst.p)
                 .map(|(n, v)| (n.to_string(), json!(v)))
                 .collect();
-            json!({
-                "id": id,
-                "spec": inst.spec,
-                "robot": robot_name(inst.robot),
-                "controller": inst.kind.name(),
-                "case": inst.case,
-                "step": inst.step,
-                "x_init": inst.x_init,
-                "p": inst.p,
-                "p_named": p_named,
-                "obstacles": inst.obstacles,
-                "cold_start": inst.cold,
-                "z_warm": inst.z,
-                "lam_g_warm": inst.lam.iter().map(|l| -l).collect::<Vec<f64>>(),
-                "lam_x_warm": inst.lam_x,
-                "ours_status": status_name(inst.status),
-                "ours_u0": inst.u0,
-            })
+            with_header(
+                id,
+                inst,
+                json!({
+                    "x_init": inst.x_init,
+                    "p": inst.p,
+                    "p_named": p_named,
+                    "obstacles": inst.obstacles,
+                    "z_warm": inst.z,
+                    "lam_g_warm": inst.lam.iter().map(|l| -l).collect::<Vec<f64>>(),
+                    "lam_x_warm": inst.lam_x,
+                    "ours_status": status_name(inst.status),
+                    "ours_u0": inst.u0,
+                }),
+            )
         })
         .collect();
     let timings: Vec<Value> = all
         .iter()
         .enumerate()
         .map(|(id, inst)| {
-            json!({
-                "id": id,
-                "spec": inst.spec,
-                "robot": robot_name(inst.robot),
-                "controller": inst.kind.name(),
-                "case": inst.case,
-                "step": inst.step,
-                "cold_start": inst.cold,
-                "closed_loop": {
-                    "t": inst.closed_loop_time,
-                    "status": status_name(inst.status),
-                    "u0": inst.u0,
-                },
-                "sqp": timing_json(&sqp[id]),
-                "rti": timing_json(&rti[id]),
-            })
+            with_header(
+                id,
+                inst,
+                json!({
+                    "closed_loop": {
+                        "t": inst.closed_loop_time,
+                        "status": status_name(inst.status),
+                        "u0": inst.u0,
+                    },
+                    "sqp": timing_json(&sqp[id]),
+                    "rti": timing_json(&rti[id]),
+                }),
+            )
         })
         .collect();
     for path in [&args.instances, &args.timings] {

@@ -37,6 +37,11 @@ fn assert_one_line_error(args: &[&str], needle: &str) {
     assert!(stderr.starts_with("error: "), "{stderr}");
 }
 
+/// `run --controller Ours --case 0` followed by `extra`.
+fn ours_case_0<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    [&["run", "--controller", "Ours", "--case", "0"][..], extra].concat()
+}
+
 #[test]
 fn unknown_controller() {
     assert_one_line_error(
@@ -249,56 +254,15 @@ fn run_prints_the_episode() {
 
 #[test]
 fn bad_tuning_override() {
-    assert_one_line_error(
-        &[
-            "run",
-            "--controller",
-            "Ours",
-            "--case",
-            "0",
-            "--set",
-            "a_mx=2",
-        ],
-        "cannot set `a_mx`",
-    );
-    assert_bad_input(
-        &[
-            "run",
-            "--controller",
-            "Ours",
-            "--case",
-            "0",
-            "--set",
-            "a_max",
-        ],
-        "NAME=VALUE",
-    );
-    assert_bad_input(
-        &[
-            "run",
-            "--controller",
-            "Ours",
-            "--case",
-            "0",
-            "--set",
-            "a_max=x",
-        ],
-        "not a number",
-    );
+    assert_one_line_error(&ours_case_0(&["--set", "a_mx=2"]), "cannot set `a_mx`");
+    assert_bad_input(&ours_case_0(&["--set", "a_max"]), "NAME=VALUE");
+    assert_bad_input(&ours_case_0(&["--set", "a_max=x"]), "not a number");
 }
 
 #[test]
 fn solver_option_reaches_the_controllers() {
     let run = |solver: &str| {
-        let out = crowdnav(&[
-            "run",
-            "--controller",
-            "Ours",
-            "--case",
-            "0",
-            "--solver",
-            solver,
-        ]);
+        let out = crowdnav(&ours_case_0(&["--solver", solver]));
         assert_eq!(
             out.status.code(),
             Some(0),
@@ -315,16 +279,5 @@ fn solver_option_reaches_the_controllers() {
     };
     // One QP per step follows a different trajectory than SQP to convergence.
     assert_ne!(run("sqp"), run("rti"));
-    assert_bad_input(
-        &[
-            "run",
-            "--controller",
-            "Ours",
-            "--case",
-            "0",
-            "--solver",
-            "newton",
-        ],
-        "newton",
-    );
+    assert_bad_input(&ours_case_0(&["--solver", "newton"]), "newton");
 }

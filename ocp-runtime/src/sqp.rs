@@ -757,19 +757,18 @@ mod tests {
 
     #[test]
     fn one_large_gradient_entry_scales_to_100_not_to_1() {
-        // A penalty weight of 5000 on one variable: the residual 0.5 on the other is measured
-        // as 0.5 / 50, not 0.5 / 5000.
+        // A penalty weight of 5000 on one variable scales the test by 5000 / 100 = 50.
         let s = stationarity(&[0.5, 5000.0]);
         assert!((s - 5000.0 / 50.0).abs() < 1e-12, "{s}");
-        let shape = unconstrained(2);
-        let mut r = vec![0.0; 2];
-        // Bound multiplier cancels the large entry exactly; the residual left is 0.5.
-        let shape_b = NlpShape {
+        // A bound multiplier cancels the large entry exactly; the residual 0.5 left on the
+        // other variable is measured as 0.5 / 50, not 0.5 / 5000.
+        let shape = NlpShape {
             lower_bounded: vec![1],
-            ..shape
+            ..unconstrained(2)
         };
+        let mut r = vec![0.0; 2];
         let k = kkt_residuals(
-            &shape_b,
+            &shape,
             &[0.0, 0.0],
             &[0.5, 5000.0],
             &[],

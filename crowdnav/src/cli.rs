@@ -149,14 +149,6 @@ pub enum SolverArg {
 }
 
 impl SolverArg {
-    /// The name on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            SolverArg::Sqp => "sqp",
-            SolverArg::Rti => "rti",
-        }
-    }
-
     /// The runtime's iteration scheme.
     pub fn mode(self) -> SqpMode {
         match self {

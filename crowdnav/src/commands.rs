@@ -5,6 +5,7 @@ use crate::controllers::{ControllerError, ControllerKind};
 use crate::output;
 use crate::report;
 use crate::table::{self, RunConfig, RunError};
+use clap::ValueEnum;
 use problems::registry::RegistryError;
 use std::path::Path;
 use std::time::Instant;
@@ -87,7 +88,10 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
     println!(
         "{} rows x {cases} cases in {wall:.3} s with {jobs} jobs, MPC solver {}; wrote {}/cases.jsonl and summary.csv",
         rows.len(),
-        a.env.solver.name(),
+        a.env
+            .solver
+            .to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_owned()),
         out.display()
     );
     Ok(())

@@ -24,6 +24,8 @@ pub struct Convexifier {
     members: Vec<usize>,
     /// For each Hessian value: offsets of `(r, c)` and `(c, r)` in the dense storage.
     targets: Vec<(usize, usize)>,
+    /// For each Hessian value: its `(row, column)`.
+    entries: Vec<(usize, usize)>,
     /// For each upper-triangular pair of each component (in iteration order), its position in
     /// the compressed-column QP Hessian.
     out_pos: Vec<usize>,
@@ -107,7 +109,15 @@ impl Convexifier {
         for j in 0..n {
             colptr[j + 1] += colptr[j];
         }
+        let entries = shape
+            .hessian
+            .rows
+            .iter()
+            .zip(&shape.hessian.cols)
+            .map(|(&r, &c)| (r, c))
+            .collect();
         Convexifier {
+            entries,
             comps,
             members,
             targets,
@@ -138,8 +148,29 @@ impl Convexifier {
     /// (values of [`upper_pattern`](Self::upper_pattern)). Returns the number of components
     /// that needed clipping.
     pub fn convexify(&mut self, hess: &[f64], delta: f64, mirror: bool, out: &mut [f64]) -> usize {
+        self.convexify_decoupled(hess, &[], delta, mirror, out)
+    }
+
+    /// Like [`convexify`](Self::convexify), after dropping every Hessian entry that couples a
+    /// variable `i` with `on_bound[i]` to another variable (`on_bound` empty: none).
+    ///
+    /// On the subspace where those variables stay on their bounds the dropped entries do not
+    /// act, so the QP keeps the exact curvature of the other variables wherever that is
+    /// positive definite, instead of clipping an eigenvalue that only the coupling made
+    /// negative (the unicycle's `v`-`theta` term at `v = 0`).
+    pub fn convexify_decoupled(
+        &mut self,
+        hess: &[f64],
+        on_bound: &[bool],
+        delta: f64,
+        mirror: bool,
+        out: &mut [f64],
+    ) -> usize {
         self.dense.fill(0.0);
-        for (&(a, b), &v) in self.targets.iter().zip(hess) {
+        for ((&(a, b), &v), &(r, c)) in self.targets.iter().zip(hess).zip(&self.entries) {
+            if r != c && !on_bound.is_empty() && (on_bound[r] || on_bound[c]) {
+                continue;
+            }
             self.dense[a] = v;
             self.dense[b] = v;
         }
@@ -279,5 +310,49 @@ mod tests {
         }
         assert!(!cholesky_ok(&[1.0, 2.0, 2.0, 1.0], 2, 0.0, &mut a));
         assert!(cholesky_ok(&[2.0, 1.0, 1.0, 2.0], 2, 0.0, &mut a));
+    }
+
+    /// One 2x2 block `[[0.1, 2], [2, 1]]` (lower triangle: (0,0), (1,0), (1,1)), indefinite.
+    fn coupled_pair() -> Convexifier {
+        let shape = NlpShape {
+            n: 2,
+            hessian: SparsityPattern {
+                nrows: 2,
+                ncols: 2,
+                rows: vec![0, 1, 1],
+                cols: vec![0, 0, 1],
+            },
+            blocks: vec![0..2],
+            ..Default::default()
+        };
+        Convexifier::new(&shape)
+    }
+
+    #[test]
+    fn decoupling_a_variable_on_its_bound_keeps_the_other_curvature() {
+        let hess = [0.1, 2.0, 1.0];
+        let mut conv = coupled_pair();
+        assert_eq!(conv.upper_nnz(), 3);
+        // Coupled: the negative eigenvalue is clipped, the diagonal grows.
+        let mut out = vec![0.0; 3];
+        assert_eq!(conv.convexify(&hess, 1e-4, false, &mut out), 1);
+        assert!(
+            out[0] > 0.5 && out[2] > 1.0 && out[1].abs() > 0.5,
+            "{out:?}"
+        );
+        // Variable 0 on its bound: the coupling is dropped and both diagonal entries are
+        // exact; the block is positive definite, so nothing is clipped.
+        let mut out = vec![0.0; 3];
+        assert_eq!(
+            conv.convexify_decoupled(&hess, &[true, false], 1e-4, false, &mut out),
+            0
+        );
+        assert_eq!(out, vec![0.1, 0.0, 1.0]);
+        // An empty mask is the coupled convexification.
+        let mut again = vec![0.0; 3];
+        conv.convexify_decoupled(&hess, &[], 1e-4, false, &mut again);
+        let mut plain = vec![0.0; 3];
+        conv.convexify(&hess, 1e-4, false, &mut plain);
+        assert_eq!(again, plain);
     }
 }

@@ -68,6 +68,14 @@ pub struct SqpSettings {
     pub min_eigenvalue: f64,
     /// Replacement of negative eigenvalues.
     pub eigenvalue_fix: EigenvalueFix,
+    /// Before the convexification, drop the Hessian entries that couple a variable lying on
+    /// one of its bounds (to `tol_feasibility`, relative to `max(1, |bound|)`) to other
+    /// variables. Where the bound stays active these entries do not act, and the curvature of
+    /// the other variables is then kept exactly instead of being clipped (a unicycle at rest,
+    /// `v = 0` on its bound: the `v`-`theta` coupling of `v cos(theta)` made the block
+    /// indefinite). Elastic QPs use the coupled Hessian, and after 5 consecutive line searches
+    /// that had to shorten the step the solve goes on without decoupling.
+    pub decouple_bounds: bool,
     /// Initial weight of the l1 exact-penalty merit function.
     pub penalty_init: f64,
     /// The penalty is kept at least `penalty_margin * max |lambda|`.
@@ -115,6 +123,7 @@ impl Default for SqpSettings {
             mode: SqpMode::Full,
             min_eigenvalue: 1e-4,
             eigenvalue_fix: EigenvalueFix::Clip,
+            decouple_bounds: true,
             penalty_init: 10.0,
             penalty_margin: 1.1,
             armijo: 1e-4,
@@ -228,6 +237,8 @@ impl SqpSettingsBuilder {
         min_eigenvalue: f64,
         /// See [`SqpSettings::eigenvalue_fix`].
         eigenvalue_fix: EigenvalueFix,
+        /// See [`SqpSettings::decouple_bounds`].
+        decouple_bounds: bool,
         /// See [`SqpSettings::penalty_init`].
         penalty_init: f64,
         /// See [`SqpSettings::penalty_margin`].

@@ -2,7 +2,8 @@
 //!
 //! Each iteration linearises the constraints, forms the exact Lagrangian Hessian (or the
 //! objective's only, [`HessianMode::GaussNewton`]) and convexifies it block by block
-//! ([`crate::convexify`]), solves the QP for a step `d` and multipliers, and takes a
+//! ([`crate::convexify`]; entries coupling a variable on its bound to others dropped first,
+//! [`SqpSettings::decouple_bounds`]), solves the QP for a step `d` and multipliers, and takes a
 //! backtracking step on the l1 exact-penalty merit `phi = f + nu * theta`, where `theta` is the
 //! l1 norm of the constraint violation. The step is accepted when
 //! `phi(z + a d) <= phi(z) + armijo * a * D`, `D = g'd + nu (theta_lin - theta)` the directional
@@ -46,6 +47,9 @@ const VIOLATION_KKT_TOL: f64 = 1e-5;
 const STALL_DECREASE: f64 = 1e-3;
 /// Consecutive stalled elastic iterations after which the violation counts as minimised.
 const STALL_ITERATIONS: usize = 10;
+/// Consecutive line searches that shorten the step after which bound decoupling is switched
+/// off for the rest of the solve (see [`SqpSettings::decouple_bounds`]).
+const DECOUPLING_SHORT_STEPS: usize = 5;
 
 /// The NLP's structure is inconsistent; the message says how.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
@@ -76,6 +80,7 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     muu: Vec<f64>,
     lq: Vec<f64>,
     d: Vec<f64>,
+    on_bound: Vec<bool>,
     zeros: Vec<f64>,
     r: Vec<f64>,
     bs: Vec<f64>,
@@ -113,6 +118,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             muu: vec![0.0; nu],
             lq: vec![0.0; m + nl + nu],
             d: vec![0.0; n],
+            on_bound: vec![false; n],
             zeros: vec![0.0; m],
             r: vec![0.0; n],
             bs: vec![0.0; m + nl + nu],
@@ -259,6 +265,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         let mut pushed = false;
         let mut stall = 0usize;
         let mut theta_prev = f64::INFINITY;
+        // Consecutive shortened steps with bound decoupling; at the limit it stays off.
+        let mut short_steps = 0usize;
         let (n, m) = (self.shape.n, self.shape.m());
         let (nl, nu_b) = (self.lo.len(), self.up.len());
         loop {
@@ -289,8 +297,20 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 return res;
             }
             let mirror = st.eigenvalue_fix == EigenvalueFix::Mirror;
-            self.conv
-                .convexify(&self.hess, st.min_eigenvalue, mirror, &mut self.pv);
+            let decoupled = st.decouple_bounds && short_steps < DECOUPLING_SHORT_STEPS;
+            let on_bound: &[bool] = if decoupled {
+                self.mark_on_bound();
+                &self.on_bound
+            } else {
+                &[]
+            };
+            self.conv.convexify_decoupled(
+                &self.hess,
+                on_bound,
+                st.min_eigenvalue,
+                mirror,
+                &mut self.pv,
+            );
             // QP, elastic if needed.
             self.asm
                 .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
@@ -303,6 +323,12 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 self.d.copy_from_slice(self.qp.primal());
                 self.lq.copy_from_slice(self.qp.dual());
             } else {
+                // The violation is minimised with the coupled Hessian: the elastic steps leave
+                // the bounds more often than they keep them.
+                if decoupled {
+                    self.conv
+                        .convexify(&self.hess, st.min_eigenvalue, mirror, &mut self.pv);
+                }
                 self.asm.fill_elastic(
                     &self.z, &self.g, &self.c, &self.jac, &self.lo, &self.up, w_el,
                 );
@@ -456,6 +482,9 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 };
                 return res;
             }
+            if decoupled {
+                short_steps = if alpha < 1.0 { short_steps + 1 } else { 0 };
+            }
             std::mem::swap(&mut self.z, &mut self.zt);
             self.project();
             self.take_qp_multipliers(alpha);
@@ -584,6 +613,18 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             let r = range(i, &mut j, lb, &self.lo, u);
             let p = (BOUND_PUSH * u.abs().max(1.0)).min(BOUND_PUSH * r);
             self.z[i] = self.z[i].min(u - p);
+        }
+    }
+
+    /// Marks the variables lying on a bound (see [`SqpSettings::decouple_bounds`]).
+    fn mark_on_bound(&mut self) {
+        let tol = self.settings.tol_feasibility;
+        self.on_bound.fill(false);
+        for (&i, &l) in self.shape.lower_bounded.iter().zip(&self.lo) {
+            self.on_bound[i] |= self.z[i] - l <= tol * l.abs().max(1.0);
+        }
+        for (&i, &u) in self.shape.upper_bounded.iter().zip(&self.up) {
+            self.on_bound[i] |= u - self.z[i] <= tol * u.abs().max(1.0);
         }
     }
 

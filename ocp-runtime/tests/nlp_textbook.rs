@@ -375,3 +375,59 @@ fn flat_minimum_of_the_violation_is_infeasible_promptly() {
     assert!(r.sqp_iterations < 50, "{r:?}");
     assert!((r.kkt.feasibility - 1.5).abs() < 1.5, "{r:?}");
 }
+
+/// `min 0.05 v^2 + (theta - 1)^2 / 2 + 2 v sin(theta)`, `v >= 0`, from `(0, 0)`: the optimum
+/// is `(0, 1)` with `v` on its bound (multiplier `2 sin 1`). At the start the Hessian
+/// `[[0.1, 2 cos(theta)], [2 cos(theta), 1]]` is indefinite only through the `v`-`theta`
+/// coupling, as for a unicycle at rest (`v cos(theta)`).
+fn coupled_on_a_bound() -> Dense {
+    Dense::new(
+        2,
+        0,
+        0,
+        &[(0, 0.0)],
+        &[],
+        &[0.0, 0.0],
+        |x| 0.05 * x[0] * x[0] + 0.5 * (x[1] - 1.0).powi(2) + 2.0 * x[0] * x[1].sin(),
+        |x, g| {
+            g[0] = 0.1 * x[0] + 2.0 * x[1].sin();
+            g[1] = x[1] - 1.0 + 2.0 * x[0] * x[1].cos();
+        },
+        |_, _| {},
+        |_, _| {},
+        |x, s, _, h| {
+            h[0] = s * 0.1;
+            h[1] = s * 2.0 * x[1].cos();
+            h[2] = h[1];
+            h[3] = s * (1.0 - 2.0 * x[0] * x[1].sin());
+        },
+    )
+}
+
+#[test]
+fn decoupling_a_variable_on_its_bound_keeps_newton_steps() {
+    let run = |decouple: bool| {
+        let st = SqpSettings {
+            decouple_bounds: decouple,
+            ..settings()
+        };
+        let mut s = SqpSolver::<_>::new(coupled_on_a_bound(), st).unwrap();
+        let r = s.solve();
+        assert_eq!(r.status, SolveStatus::Solved, "decouple {decouple}: {r:?}");
+        let z = s.primal();
+        assert!(z[0].abs() < 1e-8 && (z[1] - 1.0).abs() < 1e-8, "{z:?}");
+        let mu = s.lower_bound_multipliers()[0];
+        assert!((mu - 2.0 * 1f64.sin()).abs() < 1e-7, "{mu}");
+        r.sqp_iterations
+    };
+    let (decoupled, coupled) = (run(true), run(false));
+    // Decoupled, the first QP sees the exact curvature of theta and steps to the optimum; the
+    // rest is the QP's own accuracy (measured: 4 iterations).
+    assert!(decoupled <= 4, "decoupled: {decoupled} iterations");
+    // Clipping the coupled block adds curvature to theta: shorter steps, a linear rate
+    // (measured: 13 iterations).
+    assert!(
+        coupled >= 2 * decoupled,
+        "coupled: {coupled}, decoupled: {decoupled}"
+    );
+}

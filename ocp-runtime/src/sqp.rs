@@ -8,7 +8,11 @@
 //! l1 norm of the constraint violation. The step is accepted when
 //! `phi(z + a d) <= phi(z) + armijo * a * D`, `D = g'd + nu (theta_lin - theta)` the directional
 //! derivative (`theta_lin = 0` unless the QP was relaxed). The penalty is raised to
-//! `penalty_margin * max |lambda_qp|` whenever that is larger.
+//! `penalty_margin * max |lambda_qp|` whenever that is larger. When no step length down to
+//! `min_step` is accepted, the QP is solved once more to a 1000 times tighter tolerance (a
+//! second solver instance, at least `1e-12`) and the line search repeated: near a solution
+//! the residuals of an inexact QP, weighted by the penalty, can outweigh the predicted
+//! decrease. A second failure ends the solve with [`SolveStatus::NumericalError`].
 //!
 //! If a QP is infeasible (or the QP solver fails), the elastic QP of [`crate::qp`] is solved
 //! instead; its weight grows tenfold per elastic iteration. While the violation exceeds the
@@ -65,6 +69,8 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     asm: QpAssembly,
     qp: B,
     qp_el: B,
+    /// The normal QP at a tighter tolerance (see `tight_step`).
+    qp_tight: B,
     z: Vec<f64>,
     zt: Vec<f64>,
     g: Vec<f64>,
@@ -99,6 +105,13 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         let (n, m) = (shape.n, shape.m());
         let (nl, nu) = (shape.lower_bounded.len(), shape.upper_bounded.len());
         Ok(SqpSolver {
+            qp_tight: B::create(
+                s.clone(),
+                &SqpSettings {
+                    qp_tol: (settings.qp_tol * 1e-3).max(1e-12),
+                    ..settings
+                },
+            ),
             qp: B::create(s, &settings),
             qp_el: B::create(s_el, &settings),
             conv,
@@ -431,57 +444,22 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 };
                 return res;
             }
-            // Line search on the l1 merit.
-            let phi0 = self.f + nu * theta;
-            let gd: f64 = self.g.iter().zip(&self.d).map(|(a, b)| a * b).sum();
-            let dd = (gd + nu * (theta_lin - theta)).min(0.0);
-            let mut alpha = 1.0;
-            let slack = 1e-14 * phi0.abs().max(1.0);
-            let accepted = loop {
-                for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(&self.d) {
-                    *t = z + alpha * d;
-                }
-                let ft = self.nlp.objective(&self.zt);
-                self.nlp.constraints(&self.zt, &mut self.ct);
-                let finite = ft.is_finite() && all_finite(&self.ct);
-                if finite {
-                    let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
-                    if phit <= phi0 + st.armijo * alpha * dd + slack {
-                        self.f = ft;
-                        break true;
-                    }
-                }
-                if alpha == 1.0
-                    && finite
-                    && !elastic
-                    && st.second_order_correction
-                    && self.second_order_correction(&mut res)
-                {
-                    {
-                        let ft = self.nlp.objective(&self.zt);
-                        self.nlp.constraints(&self.zt, &mut self.ct);
-                        if ft.is_finite() && all_finite(&self.ct) {
-                            let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
-                            if phit <= phi0 + st.armijo * dd + slack {
-                                self.f = ft;
-                                break true;
-                            }
-                        }
-                    }
-                }
-                alpha *= st.backtrack;
-                if alpha < st.min_step {
-                    break false;
-                }
-            };
-            if !accepted {
+            // Line search on the l1 merit; if it fails on a normal QP's step, once more with
+            // the step of a QP solved to a tighter tolerance.
+            let mut alpha = self.line_search(nu, theta, theta_lin, elastic, &mut res);
+            if alpha.is_none() && !elastic && self.tight_step(&mut res) {
+                let lmax = self.lq[..m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                nu = nu.max(st.penalty_margin * lmax);
+                alpha = self.line_search(nu, theta, theta_lin, elastic, &mut res);
+            }
+            let Some(alpha) = alpha else {
                 res.status = if elastic {
                     SolveStatus::Infeasible
                 } else {
                     SolveStatus::NumericalError
                 };
                 return res;
-            }
+            };
             if decoupled {
                 short_steps = if alpha < 1.0 { short_steps + 1 } else { 0 };
             }
@@ -494,6 +472,77 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
             res.objective = self.f;
         }
+    }
+
+    /// Backtracking on the l1 merit `f + nu * theta` along `d` (with a second-order
+    /// correction of a rejected full step); returns the accepted step length, with the trial
+    /// point in `zt` and its objective in `f`.
+    fn line_search(
+        &mut self,
+        nu: f64,
+        theta: f64,
+        theta_lin: f64,
+        elastic: bool,
+        res: &mut SolveResult,
+    ) -> Option<f64> {
+        let st = self.settings;
+        let phi0 = self.f + nu * theta;
+        let gd: f64 = self.g.iter().zip(&self.d).map(|(a, b)| a * b).sum();
+        let dd = (gd + nu * (theta_lin - theta)).min(0.0);
+        let slack = 1e-14 * phi0.abs().max(1.0);
+        let mut alpha = 1.0;
+        loop {
+            for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(&self.d) {
+                *t = z + alpha * d;
+            }
+            let ft = self.nlp.objective(&self.zt);
+            self.nlp.constraints(&self.zt, &mut self.ct);
+            let finite = ft.is_finite() && all_finite(&self.ct);
+            if finite {
+                let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
+                if phit <= phi0 + st.armijo * alpha * dd + slack {
+                    self.f = ft;
+                    return Some(alpha);
+                }
+            }
+            if alpha == 1.0
+                && finite
+                && !elastic
+                && st.second_order_correction
+                && self.second_order_correction(res)
+            {
+                let ft = self.nlp.objective(&self.zt);
+                self.nlp.constraints(&self.zt, &mut self.ct);
+                if ft.is_finite() && all_finite(&self.ct) {
+                    let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
+                    if phit <= phi0 + st.armijo * dd + slack {
+                        self.f = ft;
+                        return Some(alpha);
+                    }
+                }
+            }
+            alpha *= st.backtrack;
+            if alpha < st.min_step {
+                return None;
+            }
+        }
+    }
+
+    /// Solves the normal QP again to a tolerance 1000 times tighter (at least 1e-12): near a
+    /// solution, the step of an inexact QP can fail to decrease the merit function when its
+    /// constraint residuals, weighted by the penalty, exceed the predicted decrease. On success
+    /// the step and the QP multipliers are replaced.
+    fn tight_step(&mut self, res: &mut SolveResult) -> bool {
+        let status = self
+            .qp_tight
+            .solve(&self.pv, &self.g, &self.asm.a, &self.asm.b);
+        res.qp_iterations += self.qp_tight.iterations();
+        if status != QpStatus::Solved {
+            return false;
+        }
+        self.d.copy_from_slice(self.qp_tight.primal());
+        self.lq.copy_from_slice(self.qp_tight.dual());
+        true
     }
 
     /// Second-order correction of a rejected full step: solves the QP again with the

@@ -43,10 +43,14 @@ use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
 use std::time::Instant;
 use thiserror::Error;
 
-/// Relative distance of the bound push (see `push_into_bounds`).
-const BOUND_PUSH: f64 = 1e-2;
-/// Tolerance of the first-order conditions of the violation (see `violation_kkt`).
-const VIOLATION_KKT_TOL: f64 = 1e-5;
+mod infeasibility;
+mod kkt;
+mod step;
+
+use infeasibility::VIOLATION_KKT_TOL;
+use kkt::all_finite;
+pub use kkt::{inf_violation, kkt_residuals, l1_violation};
+
 /// An elastic iteration stalls when the violation falls by less than this fraction.
 const STALL_DECREASE: f64 = 1e-3;
 /// Consecutive stalled elastic iterations after which the violation counts as minimised.
@@ -474,132 +478,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         }
     }
 
-    /// Backtracking on the l1 merit `f + nu * theta` along `d` (with a second-order
-    /// correction of a rejected full step); returns the accepted step length, with the trial
-    /// point in `zt` and its objective in `f`.
-    fn line_search(
-        &mut self,
-        nu: f64,
-        theta: f64,
-        theta_lin: f64,
-        elastic: bool,
-        res: &mut SolveResult,
-    ) -> Option<f64> {
-        let st = self.settings;
-        let phi0 = self.f + nu * theta;
-        let gd: f64 = self.g.iter().zip(&self.d).map(|(a, b)| a * b).sum();
-        let dd = (gd + nu * (theta_lin - theta)).min(0.0);
-        let slack = 1e-14 * phi0.abs().max(1.0);
-        let mut alpha = 1.0;
-        loop {
-            for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(&self.d) {
-                *t = z + alpha * d;
-            }
-            let ft = self.nlp.objective(&self.zt);
-            self.nlp.constraints(&self.zt, &mut self.ct);
-            let finite = ft.is_finite() && all_finite(&self.ct);
-            if finite {
-                let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
-                if phit <= phi0 + st.armijo * alpha * dd + slack {
-                    self.f = ft;
-                    return Some(alpha);
-                }
-            }
-            if alpha == 1.0
-                && finite
-                && !elastic
-                && st.second_order_correction
-                && self.second_order_correction(res)
-            {
-                let ft = self.nlp.objective(&self.zt);
-                self.nlp.constraints(&self.zt, &mut self.ct);
-                if ft.is_finite() && all_finite(&self.ct) {
-                    let phit = ft + nu * l1_violation(&self.ct, self.shape.m_eq);
-                    if phit <= phi0 + st.armijo * dd + slack {
-                        self.f = ft;
-                        return Some(alpha);
-                    }
-                }
-            }
-            alpha *= st.backtrack;
-            if alpha < st.min_step {
-                return None;
-            }
-        }
-    }
-
-    /// Solves the normal QP again to a tolerance 1000 times tighter (at least 1e-12): near a
-    /// solution, the step of an inexact QP can fail to decrease the merit function when its
-    /// constraint residuals, weighted by the penalty, exceed the predicted decrease. On success
-    /// the step and the QP multipliers are replaced.
-    fn tight_step(&mut self, res: &mut SolveResult) -> bool {
-        let status = self
-            .qp_tight
-            .solve(&self.pv, &self.g, &self.asm.a, &self.asm.b);
-        res.qp_iterations += self.qp_tight.iterations();
-        if status != QpStatus::Solved {
-            return false;
-        }
-        self.d.copy_from_slice(self.qp_tight.primal());
-        self.lq.copy_from_slice(self.qp_tight.dual());
-        true
-    }
-
-    /// Second-order correction of a rejected full step: solves the QP again with the
-    /// constraint values `c(z + d) - J d` and, on success, writes `z + d_soc` into `zt`.
-    fn second_order_correction(&mut self, res: &mut SolveResult) -> bool {
-        let m = self.c.len();
-        self.bs.copy_from_slice(&self.asm.b);
-        self.bs[..m].copy_from_slice(&self.ct);
-        let jp = &self.shape.jacobian;
-        for ((&r, &c), &v) in jp.rows.iter().zip(&jp.cols).zip(&self.jac) {
-            self.bs[r] -= v * self.d[c];
-        }
-        let status = self.qp.solve(&self.pv, &self.g, &self.asm.a, &self.bs);
-        res.qp_iterations += self.qp.iterations();
-        res.soc_iterations += 1;
-        if status != QpStatus::Solved {
-            return false;
-        }
-        for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(self.qp.primal()) {
-            *t = z + d;
-        }
-        true
-    }
-
-    /// First-order optimality of the current point for the problem of minimising the l1
-    /// violation `theta` within the bounds, with the multipliers of the last elastic QP
-    /// (weight `w`) scaled to a subgradient: returns `(stationarity, complementarity)`, the
-    /// largest projected-gradient entry of `theta` and `theta + y' c >= 0`.
-    fn violation_kkt(&mut self, w: f64) -> (f64, f64) {
-        let (m_eq, m) = (self.shape.m_eq, self.c.len());
-        for (k, y) in self.bs[..m].iter_mut().enumerate() {
-            let v = self.lq[k] / w;
-            *y = if k < m_eq {
-                v.clamp(-1.0, 1.0)
-            } else {
-                v.clamp(0.0, 1.0)
-            };
-        }
-        // r = -grad theta = J' y.
-        self.r.fill(0.0);
-        let jp = &self.shape.jacobian;
-        for ((&row, &col), &v) in jp.rows.iter().zip(&jp.cols).zip(&self.jac) {
-            self.r[col] += v * self.bs[row];
-        }
-        // z_i + r_i projected onto the bounds, minus z_i.
-        for (&i, &l) in self.shape.lower_bounded.iter().zip(&self.lo) {
-            self.r[i] = self.r[i].max(l - self.z[i]);
-        }
-        for (&i, &u) in self.shape.upper_bounded.iter().zip(&self.up) {
-            self.r[i] = self.r[i].min(u - self.z[i]);
-        }
-        let stat = self.r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let yc: f64 = self.bs[..m].iter().zip(&self.c).map(|(y, c)| y * c).sum();
-        let comp = l1_violation(&self.c, m_eq) + yc;
-        (stat, comp)
-    }
-
     /// Objective, gradient, constraints and Jacobian at `z`; false if anything is not finite.
     fn eval_first_order(&mut self) -> bool {
         self.f = self.nlp.objective(&self.z);
@@ -634,35 +512,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
         }
         None
-    }
-
-    /// Moves every variable strictly inside its bounds, by
-    /// `min(1e-2 max(1, |bound|), 1e-2 (upper - lower))` (the bound push of interior-point
-    /// methods); variables with equal bounds stay where they are.
-    fn push_into_bounds(&mut self) {
-        let (lb, ub) = (&self.shape.lower_bounded, &self.shape.upper_bounded);
-        let range = |i: usize, j: &mut usize, other: &[usize], vals: &[f64], own: f64| {
-            while *j < other.len() && other[*j] < i {
-                *j += 1;
-            }
-            if *j < other.len() && other[*j] == i {
-                (vals[*j] - own).abs()
-            } else {
-                f64::INFINITY
-            }
-        };
-        let mut j = 0;
-        for (&i, &l) in lb.iter().zip(&self.lo) {
-            let r = range(i, &mut j, ub, &self.up, l);
-            let p = (BOUND_PUSH * l.abs().max(1.0)).min(BOUND_PUSH * r);
-            self.z[i] = self.z[i].max(l + p);
-        }
-        let mut j = 0;
-        for (&i, &u) in ub.iter().zip(&self.up) {
-            let r = range(i, &mut j, lb, &self.lo, u);
-            let p = (BOUND_PUSH * u.abs().max(1.0)).min(BOUND_PUSH * r);
-            self.z[i] = self.z[i].min(u - p);
-        }
     }
 
     /// Marks the variables lying on a bound (see [`SqpSettings::decouple_bounds`]).
@@ -743,133 +592,5 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             &self.muu,
             &mut self.r,
         )
-    }
-}
-
-/// Largest objective gradient entry below which stationarity is measured unscaled (IPOPT's
-/// `nlp_scaling_max_gradient`).
-const STATIONARITY_GRADIENT_SCALE: f64 = 100.0;
-
-/// Scaled KKT residuals (see [`KktResiduals`]); `r` is a work buffer of length `n`.
-#[allow(clippy::too_many_arguments)]
-pub fn kkt_residuals(
-    shape: &NlpShape,
-    z: &[f64],
-    g: &[f64],
-    c: &[f64],
-    jac: &[f64],
-    lo: &[f64],
-    up: &[f64],
-    lam: &[f64],
-    mul: &[f64],
-    muu: &[f64],
-    r: &mut [f64],
-) -> KktResiduals {
-    r.copy_from_slice(g);
-    let jp = &shape.jacobian;
-    for ((&row, &col), &v) in jp.rows.iter().zip(&jp.cols).zip(jac) {
-        r[col] -= v * lam[row];
-    }
-    let mut comp = 0.0f64;
-    let mut feas = inf_violation(c, shape.m_eq);
-    for ((&i, &l), &mu) in shape.lower_bounded.iter().zip(lo).zip(mul) {
-        r[i] -= mu;
-        feas = feas.max(l - z[i]);
-        comp = comp.max((mu * (z[i] - l)).abs()).max(-mu);
-    }
-    for ((&i, &u), &mu) in shape.upper_bounded.iter().zip(up).zip(muu) {
-        r[i] += mu;
-        feas = feas.max(z[i] - u);
-        comp = comp.max((mu * (u - z[i])).abs()).max(-mu);
-    }
-    for (&ci, &li) in c[shape.m_eq..].iter().zip(&lam[shape.m_eq..]) {
-        comp = comp.max((ci * li).abs()).max(-li);
-    }
-    let gmax = g.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let scale = (gmax / STATIONARITY_GRADIENT_SCALE).max(1.0);
-    let rmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let fix = |v: f64| if v.is_nan() { f64::INFINITY } else { v };
-    KktResiduals {
-        stationarity: fix(rmax / scale),
-        feasibility: fix(feas),
-        complementarity: fix(comp),
-    }
-}
-
-fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-/// l1 norm of the violation of `[c_E = 0; c_I >= 0]`.
-pub fn l1_violation(c: &[f64], m_eq: usize) -> f64 {
-    let (e, i) = c.split_at(m_eq);
-    e.iter().map(|v| v.abs()).sum::<f64>() + i.iter().map(|v| (-v).max(0.0)).sum::<f64>()
-}
-
-/// Largest violation of `[c_E = 0; c_I >= 0]`.
-pub fn inf_violation(c: &[f64], m_eq: usize) -> f64 {
-    let (e, i) = c.split_at(m_eq);
-    let a = e.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    i.iter().fold(a, |a, v| a.max(-v))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::nlp::SparsityPattern;
-
-    fn unconstrained(n: usize) -> NlpShape {
-        NlpShape {
-            n,
-            m_eq: 0,
-            m_in: 0,
-            lower_bounded: vec![],
-            upper_bounded: vec![],
-            jacobian: SparsityPattern::from_coords(0, n, &[]).0,
-            hessian: SparsityPattern::from_coords(n, n, &[]).0,
-            blocks: vec![0..n],
-        }
-    }
-
-    fn stationarity(g: &[f64]) -> f64 {
-        let shape = unconstrained(g.len());
-        let mut r = vec![0.0; g.len()];
-        let z = vec![0.0; g.len()];
-        kkt_residuals(&shape, &z, g, &[], &[], &[], &[], &[], &[], &[], &mut r).stationarity
-    }
-
-    #[test]
-    fn stationarity_is_unscaled_below_the_gradient_scale() {
-        // Without multipliers the residual is the gradient itself.
-        assert_eq!(stationarity(&[0.25, -40.0]), 40.0);
-        assert_eq!(stationarity(&[1e-3]), 1e-3);
-    }
-
-    #[test]
-    fn one_large_gradient_entry_scales_to_100_not_to_1() {
-        // A penalty weight of 5000 on one variable scales the test by 5000 / 100 = 50.
-        let s = stationarity(&[0.5, 5000.0]);
-        assert!((s - 5000.0 / 50.0).abs() < 1e-12, "{s}");
-        // A bound multiplier cancels the large entry exactly; the residual 0.5 left on the
-        // other variable is measured as 0.5 / 50, not 0.5 / 5000.
-        let shape = NlpShape {
-            lower_bounded: vec![1],
-            ..unconstrained(2)
-        };
-        let mut r = vec![0.0; 2];
-        let k = kkt_residuals(
-            &shape,
-            &[0.0, 0.0],
-            &[0.5, 5000.0],
-            &[],
-            &[],
-            &[0.0],
-            &[],
-            &[],
-            &[5000.0],
-            &[],
-            &mut r,
-        );
-        assert!((k.stationarity - 0.5 / 50.0).abs() < 1e-15, "{k:?}");
     }
 }

@@ -8,7 +8,9 @@
 //! l1 norm of the constraint violation. The step is accepted when
 //! `phi(z + a d) <= phi(z) + armijo * a * D`, `D = g'd + nu (theta_lin - theta)` the directional
 //! derivative (`theta_lin = 0` unless the QP was relaxed). The penalty is raised to
-//! `penalty_margin * max |lambda_qp|` whenever that is larger. When no step length down to
+//! `penalty_margin * max |lambda_qp|` whenever that is larger, and to the elastic weight in
+//! elastic iterations; the first normal iteration after an elastic phase starts it again from
+//! `penalty_init`. When no step length down to
 //! `min_step` is accepted, the QP is solved once more to a 1000 times tighter tolerance (a
 //! second solver instance, at least `1e-12`) and the line search repeated: near a solution
 //! the residuals of an inexact QP, weighted by the penalty, can outweigh the predicted
@@ -423,6 +425,12 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 w_el = (w_el * 10.0).min(st.elastic_penalty_max);
             } else {
                 stall = 0;
+                // Leaving the elastic phase: its weight (up to `elastic_penalty_max`) is no
+                // longer needed in the merit function, where it would let rounding-level
+                // constraint residuals outweigh the objective; the multipliers set it again.
+                if theta_prev.is_finite() {
+                    nu = st.penalty_init;
+                }
                 theta_prev = f64::INFINITY;
             }
             let lmax = self.lq[..m].iter().fold(0.0f64, |a, v| a.max(v.abs()));

@@ -10,10 +10,10 @@
 //! derivative (`theta_lin = 0` unless the QP was relaxed). The penalty is raised to
 //! `penalty_margin * max |lambda_qp|` whenever that is larger, and to the elastic weight in
 //! elastic iterations; the first normal iteration after an elastic phase starts it again from
-//! `penalty_init`. When no step length down to
-//! `min_step` is accepted, the QP is solved once more to a 1000 times tighter tolerance (a
-//! second solver instance, at least `1e-12`) and the line search repeated: near a solution
-//! the residuals of an inexact QP, weighted by the penalty, can outweigh the predicted
+//! `penalty_init`. When no step length down to `min_step` is accepted, the QP is solved once
+//! more to a 1000 times tighter tolerance (by a second solver instance, set up at its first
+//! use; the tolerance is not taken below `1e-12`) and the line search repeated: near a
+//! solution the residuals of an inexact QP, weighted by the penalty, can outweigh the predicted
 //! decrease. A second failure ends the solve with [`SolveStatus::NumericalError`].
 //!
 //! If a QP is infeasible (or the QP solver fails), the elastic QP of [`crate::qp`] is solved
@@ -114,7 +114,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             qp_tight: B::create(
                 s.clone(),
                 &SqpSettings {
-                    qp_tol: (settings.qp_tol * 1e-3).max(1e-12),
+                    qp_tol: (settings.qp_tol * 1e-3).max(1e-12).min(settings.qp_tol),
                     ..settings
                 },
             ),

@@ -61,7 +61,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         }
     }
 
-    /// Solves the normal QP again to a tolerance 1000 times tighter (at least 1e-12): near a
+    /// Solves the normal QP again to a tolerance 1000 times tighter (not below 1e-12): near a
     /// solution, the step of an inexact QP can fail to decrease the merit function when its
     /// constraint residuals, weighted by the penalty, exceed the predicted decrease. On success
     /// the step and the QP multipliers are replaced.

@@ -122,10 +122,11 @@ pub struct SolveResult {
 }
 
 impl SolveResult {
-    pub(crate) fn invalid(e: InputError) -> Self {
+    /// A result with `status` and nothing done yet: no iterations, unknown residuals.
+    pub(crate) fn empty(status: SolveStatus) -> Self {
         SolveResult {
-            status: SolveStatus::InvalidInput,
-            input_error: Some(e),
+            status,
+            input_error: None,
             sqp_iterations: 0,
             qp_iterations: 0,
             elastic_iterations: 0,
@@ -133,6 +134,13 @@ impl SolveResult {
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Duration::ZERO,
+        }
+    }
+
+    pub(crate) fn invalid(e: InputError) -> Self {
+        SolveResult {
+            input_error: Some(e),
+            ..Self::empty(SolveStatus::InvalidInput)
         }
     }
 }

@@ -248,17 +248,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
 
     fn solve_inner(&mut self, t0: Instant) -> SolveResult {
         let st = self.settings;
-        let mut res = SolveResult {
-            status: SolveStatus::MaxIterations,
-            input_error: None,
-            sqp_iterations: 0,
-            qp_iterations: 0,
-            elastic_iterations: 0,
-            soc_iterations: 0,
-            objective: f64::INFINITY,
-            kkt: KktResiduals::unknown(),
-            solve_time: Default::default(),
-        };
+        let mut res = SolveResult::empty(SolveStatus::MaxIterations);
         self.nlp.bounds(&mut self.lo, &mut self.up);
         if let Some(e) = self.check_bounds() {
             return SolveResult::invalid(e);
@@ -433,8 +423,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 }
                 theta_prev = f64::INFINITY;
             }
-            let lmax = self.lq[..m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            nu = nu.max(st.penalty_margin * lmax);
+            nu = nu.max(st.penalty_margin * self.qp_multiplier_max());
             if st.mode == SqpMode::Rti {
                 self.zt.copy_from_slice(&self.z);
                 for (a, b) in self.zt.iter_mut().zip(&self.d) {
@@ -460,8 +449,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             // the step of a QP solved to a tighter tolerance.
             let mut alpha = self.line_search(nu, theta, theta_lin, elastic, &mut res);
             if alpha.is_none() && !elastic && self.tight_step(&mut res) {
-                let lmax = self.lq[..m].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                nu = nu.max(st.penalty_margin * lmax);
+                nu = nu.max(st.penalty_margin * self.qp_multiplier_max());
                 alpha = self.line_search(nu, theta, theta_lin, elastic, &mut res);
             }
             let Some(alpha) = alpha else {
@@ -541,6 +529,12 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         for (&i, &u) in self.shape.upper_bounded.iter().zip(&self.up) {
             self.z[i] = self.z[i].min(u);
         }
+    }
+
+    /// Largest absolute constraint multiplier of the last QP (the exact-penalty threshold).
+    fn qp_multiplier_max(&self) -> f64 {
+        let m = self.lam.len();
+        self.lq[..m].iter().fold(0.0f64, |a, v| a.max(v.abs()))
     }
 
     /// `lambda += alpha (lambda_qp - lambda)`, same for the bound multipliers.

@@ -355,7 +355,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 theta_lin = self.asm.elastic_violation(self.qp_el.primal());
             }
             // Convergence with the QP multipliers at the current point.
-            let kkt_qp = self.residuals_with_qp();
+            let kkt_qp = self.residuals(true);
             if self.converged(&kkt_qp) && st.mode == SqpMode::Full {
                 self.take_qp_multipliers(1.0);
                 res.kkt = kkt_qp;
@@ -560,10 +560,17 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             && k.complementarity <= s.tol_complementarity
     }
 
-    /// KKT residuals at the stored point with the QP's multipliers.
-    fn residuals_with_qp(&mut self) -> KktResiduals {
-        let m = self.lam.len();
-        let nl = self.mul.len();
+    /// KKT residuals at the stored point, with the last QP's multipliers or with the current
+    /// ones.
+    fn residuals(&mut self, qp_multipliers: bool) -> KktResiduals {
+        let (m, nl) = (self.lam.len(), self.mul.len());
+        let (lam, mul, muu) = if qp_multipliers {
+            let (l, rest) = self.lq.split_at(m);
+            let (ml, mu) = rest.split_at(nl);
+            (l, ml, mu)
+        } else {
+            (&self.lam[..], &self.mul[..], &self.muu[..])
+        };
         kkt_residuals(
             &self.shape,
             &self.z,
@@ -572,26 +579,9 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             &self.jac,
             &self.lo,
             &self.up,
-            &self.lq[..m],
-            &self.lq[m..m + nl],
-            &self.lq[m + nl..],
-            &mut self.r,
-        )
-    }
-
-    /// KKT residuals at the stored point with the current multipliers.
-    fn residuals(&mut self, _unused: bool) -> KktResiduals {
-        kkt_residuals(
-            &self.shape,
-            &self.z,
-            &self.g,
-            &self.c,
-            &self.jac,
-            &self.lo,
-            &self.up,
-            &self.lam,
-            &self.mul,
-            &self.muu,
+            lam,
+            mul,
+            muu,
             &mut self.r,
         )
     }

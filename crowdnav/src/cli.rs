@@ -213,6 +213,10 @@ pub struct RunArgs {
     /// Case index.
     #[arg(long, allow_negative_numbers = true)]
     pub case: i64,
+    /// Also write the per-step states to this CSV file: `time`, the robot's `px, py, vx, vy,
+    /// heading`, then `px, py, vx, vy` of each human.
+    #[arg(long)]
+    pub trajectory: Option<std::path::PathBuf>,
 }
 
 /// `crowdnav plot`.

@@ -117,7 +117,19 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
         controller: kind,
         gamma,
     };
-    let e = table::run_case(&config, &row, case, false).map_err(run_error)?;
+    if let Some(path) = &a.trajectory {
+        // Fail before the episode, not after it.
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(dir) = dir {
+            crate::output::prepare_dir(dir).map_err(|e| io_error("trajectory", dir, e))?;
+        }
+    }
+    let e = table::run_case(&config, &row, case, a.trajectory.is_some()).map_err(run_error)?;
+    if let Some(path) = &a.trajectory {
+        let csv = crate::report::trajectory_csv(&e.trajectory);
+        crate::output::write_all_atomic(&[(path.clone(), csv.into_bytes())])
+            .map_err(|e| io_error("trajectory", path, e))?;
+    }
     let fmt_ms = |v: f64| {
         if e.solve_ms.is_empty() {
             "-".to_string()

@@ -1,5 +1,7 @@
-//! Rendering a run: the paper's table layout on the terminal, `cases.jsonl` and `summary.csv`.
+//! Rendering a run: the paper's table layout on the terminal, `cases.jsonl` and `summary.csv`,
+//! and one episode's trajectory as CSV.
 
+use crate::episode::Snapshot;
 use crate::metrics::Summary;
 use crate::table::{CaseRecord, RowResult};
 use std::fmt::Write;
@@ -85,6 +87,25 @@ pub fn summary_csv(results: &[RowResult]) -> String {
             csv_num(m.solve_ms_mean),
             csv_num(Some(m.min_dist)),
         );
+    }
+    s
+}
+
+/// One episode's states as CSV: a header, then one line per snapshot with `time`, the robot's
+/// `px, py, vx, vy, heading` and `px, py, vx, vy` of each human (full `f64` precision).
+pub fn trajectory_csv(trajectory: &[Snapshot]) -> String {
+    let humans = trajectory.first().map_or(0, |s| s.humans.len());
+    let mut s = String::from("time,px,py,vx,vy,heading");
+    for i in 0..humans {
+        let _ = write!(s, ",h{i}_px,h{i}_py,h{i}_vx,h{i}_vy");
+    }
+    s.push('\n');
+    for snap in trajectory {
+        let _ = write!(s, "{}", snap.time);
+        for v in snap.robot.iter().chain(snap.humans.iter().flatten()) {
+            let _ = write!(s, ",{v}");
+        }
+        s.push('\n');
     }
     s
 }

@@ -281,3 +281,45 @@ fn solver_option_reaches_the_controllers() {
     assert_ne!(run("sqp"), run("rti"));
     assert_bad_input(&ours_case_0(&["--solver", "newton"]), "newton");
 }
+
+#[test]
+fn run_writes_the_trajectory() {
+    let dir = scratch("trajectory");
+    let path = dir.join("sub").join("case1.csv");
+    let p = path.to_str().expect("utf-8 path");
+    let out = crowdnav(&["run", "--controller", "orca", "--case", "1", "--trajectory", p]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&path).expect("trajectory written");
+    let lines: Vec<&str> = text.lines().collect();
+    // A header and the initial state, then one line per step (16 steps, as printed above).
+    assert_eq!(lines.len(), 1 + 1 + 16, "{text}");
+    assert!(lines[0].starts_with("time,px,py,vx,vy,heading,h0_px,"));
+    assert!(lines[0].ends_with(",h4_vx,h4_vy"));
+    let first: Vec<f64> = lines[1].split(',').map(|v| v.parse().expect("number")).collect();
+    assert_eq!(first.len(), 1 + 5 + 5 * 4);
+    // CrowdNav's circle crossing starts the robot at rest at (0, -4).
+    assert_eq!(&first[..5], &[0.0, 0.0, -4.0, 0.0, 0.0]);
+    let last: Vec<f64> = lines[17].split(',').map(|v| v.parse().expect("number")).collect();
+    assert!((last[0] - 3.2).abs() < 1e-9, "final time {}", last[0]);
+    // An unwritable path is bad input, and nothing is run.
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"x").expect("file");
+    let bad = file.join("t.csv");
+    assert_one_line_error(
+        &[
+            "run",
+            "--controller",
+            "orca",
+            "--case",
+            "1",
+            "--trajectory",
+            bad.to_str().expect("utf-8"),
+        ],
+        "cannot write trajectory",
+    );
+}

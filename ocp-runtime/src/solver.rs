@@ -189,6 +189,34 @@ impl<M: OcpModel> OcpSolver<M> {
         self.sqp.set_warm_start(z, lambda)
     }
 
+    /// Replaces the warm start by a rollout of the dynamics from the initial state with the
+    /// inputs `u` (`N x nu`, stage-major), each moved strictly inside its bounds as in a cold
+    /// start, and slacks just large enough for the soft rows; multipliers start at zero. Set
+    /// the initial state and parameters first: the rollout and the bounds use them.
+    pub fn set_warm_start_from_inputs(&mut self, u: &[f64]) -> Result<(), InputError> {
+        let lay = self.layout();
+        let want = lay.horizon * lay.nu();
+        if u.len() != want {
+            return Err(InputError::WrongLength {
+                what: "inputs",
+                expected: want,
+                got: u.len(),
+            });
+        }
+        if let Some(index) = u.iter().position(|v| !v.is_finite()) {
+            return Err(InputError::NonFinite {
+                what: "inputs",
+                index,
+            });
+        }
+        if let Some(e) = self.sqp.nlp().check_inputs() {
+            return Err(e);
+        }
+        let z = &mut self.tmp[..self.sqp.shape().n];
+        self.sqp.nlp_mut().rollout(z, Some(u));
+        self.sqp.set_warm_start(z, None)
+    }
+
     /// Evaluates the NLP at `z`: returns the objective and writes the constraints `c`
     /// (length [`num_constraints`](Self::num_constraints)), with the current parameters.
     pub fn evaluate(&mut self, z: &[f64], c: &mut [f64]) -> Result<f64, InputError> {

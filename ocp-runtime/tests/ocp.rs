@@ -401,3 +401,55 @@ fn shifted_warm_start_keeps_the_dynamics_satisfied() {
     assert_eq!(s.input(N - 1), &last_u[..]);
     assert_eq!(s.input(N - 2), &last_u[..]);
 }
+
+/// A warm start from an input sequence is the rollout of the exact dynamics with those inputs,
+/// each moved strictly inside its bounds (`|a| <= a_max = 1`, pushed in by a tenth of the
+/// range, 0.2); bad sequences are refused with the offending entry.
+#[test]
+fn warm_start_from_inputs_rolls_the_dynamics_out() {
+    let mut s = solver(Kind::Scmpc, SqpSettings::default());
+    let x0 = [0.5, -0.2, 0.3, 0.0];
+    scene(&mut s, Kind::Scmpc, x0);
+    // a_x inside the pushed bounds, a_y far outside them (-0.8 for 3 stages, then 0.8).
+    let ay = |k: usize| if k < 3 { -5.0 } else { 5.0 };
+    let u: Vec<f64> = (0..N).flat_map(|k| [0.1 * k as f64 - 0.5, ay(k)]).collect();
+    s.set_warm_start_from_inputs(&u).unwrap();
+    let mut x = x0;
+    for k in 0..N {
+        let uk = [u[2 * k], ay(k).clamp(-0.8, 0.8)];
+        assert_eq!(s.input(k), &uk[..], "stage {k}");
+        for (a, b) in s.state(k).iter().zip(&x) {
+            assert!(
+                (a - b).abs() < 1e-12,
+                "stage {k}: {:?} vs {x:?}",
+                s.state(k)
+            );
+        }
+        x = step(&x, &uk, 0.2);
+    }
+    // Every row holds at the rollout (the speed stays below v_max = 1): the slacks take up
+    // any violation of the soft rows.
+    let z = s.primal().to_vec();
+    let mut c = vec![0.0; s.num_constraints()];
+    s.evaluate(&z, &mut c).unwrap();
+    let worst = c[4 * (N + 1)..].iter().fold(0.0f64, |a, &v| a.min(v));
+    assert!(worst > -1e-12, "a soft row is violated by {worst}");
+    assert_eq!(s.solve().status, SolveStatus::Solved);
+    assert_eq!(
+        s.set_warm_start_from_inputs(&u[1..]),
+        Err(InputError::WrongLength {
+            what: "inputs",
+            expected: 2 * N,
+            got: 2 * N - 1
+        })
+    );
+    let mut bad = u.clone();
+    bad[5] = f64::NAN;
+    assert_eq!(
+        s.set_warm_start_from_inputs(&bad),
+        Err(InputError::NonFinite {
+            what: "inputs",
+            index: 5
+        })
+    );
+}

@@ -7,9 +7,15 @@
 //! the first input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
 //! solver failure and drops the warm start. A solve stopped by its iteration limit at a feasible
 //! point is not a failure (see [`usable`]).
+//!
+//! A unicycle can come to rest facing away from its goal at a local minimum: with `v = 0` on
+//! its bound over the whole horizon the heading has no first-order effect on the cost, and
+//! every nearby plan that moves goes away from the goal. When a solve plans such a rest, the
+//! controller solves once more from a rollout that turns toward the goal before driving
+//! ([`turn_toward`]) and applies whichever usable plan has the lower objective.
 
 use crate::controller::{Action, Controller, Decision, Observation};
-use ocp_runtime::{OcpModel, OcpSolver, SolveStatus, SqpSettings};
+use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
 use std::time::Instant;
 
 /// How a robot model maps observations to the model's state and inputs to actions.
@@ -62,6 +68,36 @@ pub struct MpcController<M: OcpModel> {
     x0: Vec<f64>,
     order: Vec<usize>,
     warm: bool,
+    /// The unicycle's turn-rate bound parameter (for the rest escape).
+    w_max_index: Option<usize>,
+    /// The rest escape's buffers: its inputs, and the rest plan kept while it is tried.
+    escape_u: Vec<f64>,
+    rest_z: Vec<f64>,
+    rest_lam: Vec<f64>,
+}
+
+/// A planned speed at most this (m/s) over the whole horizon counts as planning to rest.
+const REST_SPEED: f64 = 1e-3;
+
+/// Inputs `[v, omega]` per stage that turn a unicycle at `(px, py, theta)` toward `goal` as
+/// fast as `w_lim` allows and then drive at `v_max` toward it (the speed scaled by the cosine
+/// of the remaining heading error, zero while it exceeds 90 degrees).
+pub fn turn_toward(x: &[f64], goal: [f64; 2], dt: f64, w_lim: f64, v_max: f64, u: &mut [f64]) {
+    use std::f64::consts::{PI, TAU};
+    let target = (goal[1] - x[1]).atan2(goal[0] - x[0]);
+    let mut theta = x[2];
+    for uk in u.chunks_exact_mut(2) {
+        let err = (target - theta + PI).rem_euclid(TAU) - PI;
+        let omega = (err / dt).clamp(-w_lim, w_lim);
+        let rest = err - omega * dt;
+        uk[0] = if rest.abs() < PI / 2.0 {
+            v_max * rest.cos()
+        } else {
+            0.0
+        };
+        uk[1] = omega;
+        theta += omega * dt;
+    }
 }
 
 /// Why a controller could not be set up.
@@ -118,8 +154,13 @@ impl<M: OcpModel> MpcController<M> {
         ];
         let dt_index = index("dt").ok_or(SetupError::MissingParam("dt"))?;
         let x0 = vec![0.0; layout.nx()];
+        let w_max_index = match robot {
+            RobotMap::Unicycle => index("w_max"),
+            RobotMap::DoubleIntegrator => None,
+        };
         let solver =
             OcpSolver::new(model, settings).map_err(|e| SetupError::Solver(e.to_string()))?;
+        let (n, m) = (solver.num_variables(), solver.num_constraints());
         Ok(MpcController {
             name: name.into(),
             robot,
@@ -130,6 +171,10 @@ impl<M: OcpModel> MpcController<M> {
             x0,
             order: Vec::new(),
             warm: false,
+            w_max_index,
+            escape_u: vec![0.0; layout.horizon * layout.nu()],
+            rest_z: vec![0.0; n],
+            rest_lam: vec![0.0; m],
         })
     }
 
@@ -180,6 +225,64 @@ impl<M: OcpModel> MpcController<M> {
         }
         true
     }
+
+    fn usable(&self, r: &SolveResult) -> bool {
+        usable(
+            r.status,
+            r.kkt.feasibility,
+            self.solver.sqp().settings().tol_feasibility,
+        )
+    }
+
+    /// Whether the current plan keeps a unicycle at rest over the whole horizon.
+    fn plans_rest(&self) -> bool {
+        let horizon = self.solver.layout().horizon;
+        self.w_max_index.is_some()
+            && (0..horizon).all(|k| self.solver.input(k)[0].abs() <= REST_SPEED)
+    }
+
+    /// The rest escape: solves from [`turn_toward`]'s rollout and keeps that plan if it is
+    /// usable and has a lower objective than `rest`, the usable rest plan; otherwise the rest
+    /// plan is restored. Returns whether a usable plan is in place (restoring the solver's own
+    /// finite vectors cannot fail; if it did, the step counts as a failure).
+    fn escape_rest(&mut self, obs: &Observation<'_>, rest: &SolveResult) -> bool {
+        let Some(wi) = self.w_max_index else {
+            return true;
+        };
+        self.rest_z.copy_from_slice(self.solver.primal());
+        self.rest_lam.copy_from_slice(self.solver.multipliers());
+        // Strictly inside the bounds, as the rollout moves every input.
+        let w_lim = 0.8 * self.params[wi];
+        let v_max = self
+            .solver
+            .layout()
+            .params
+            .iter()
+            .position(|p| *p == "v_max")
+            .map_or(1.0, |i| self.params[i]);
+        turn_toward(
+            &self.x0,
+            obs.goal,
+            obs.time_step,
+            w_lim,
+            v_max,
+            &mut self.escape_u,
+        );
+        if self
+            .solver
+            .set_warm_start_from_inputs(&self.escape_u)
+            .is_ok()
+        {
+            let r = self.solver.solve();
+            let lower = r.objective < rest.objective - 1e-9 * rest.objective.abs().max(1.0);
+            if self.usable(&r) && lower {
+                return true;
+            }
+        }
+        self.solver
+            .set_warm_start(&self.rest_z, Some(&self.rest_lam))
+            .is_ok()
+    }
 }
 
 /// Whether a solve's first input may be applied.
@@ -213,11 +316,7 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         }
         let ok = self.load(obs) && {
             let r = self.solver.solve();
-            usable(
-                r.status,
-                r.kkt.feasibility,
-                self.solver.sqp().settings().tol_feasibility,
-            )
+            self.usable(&r) && (!self.plans_rest() || self.escape_rest(obs, &r))
         };
         let solve_time = Some(start.elapsed());
         if ok {

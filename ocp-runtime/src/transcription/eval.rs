@@ -11,6 +11,64 @@ fn hidx(n: usize, mo: usize, b: usize, k: usize, i: usize) -> usize {
 }
 
 impl<M: OcpModel> OcpNlp<M> {
+    /// Writes into `z` the rollout of the dynamics from `x_init` with the inputs nearest to
+    /// `inputs` (`N x nu`, stage-major; zero when `None`) strictly inside their bounds (pushed
+    /// in by a tenth of a finite range, else by `1e-2 * max(1, |bound|)`): an input on its
+    /// bound can make the linearisation degenerate (a unicycle at `v = 0` cannot turn to first
+    /// order). The slacks are set just large enough to satisfy the soft rows. `inputs` must
+    /// have length `N * nu` and be finite (the caller checks).
+    pub(crate) fn rollout(&mut self, z: &mut [f64], inputs: Option<&[f64]>) {
+        let d = self.d;
+        let nu = d.nxu - d.nx;
+        z.fill(0.0);
+        if let Some(u) = inputs {
+            for k in 0..d.n {
+                let o = k * d.nxu + d.nx;
+                z[o..o + nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
+            }
+        }
+        let p = &self.par.p;
+        for b in self.lay.input_bounds {
+            let lo = b.lower.map_or(f64::NEG_INFINITY, |s| s.value(p));
+            let hi = b.upper.map_or(f64::INFINITY, |s| s.value(p));
+            let push = |v: f64| {
+                if (hi - lo).is_finite() {
+                    0.1 * (hi - lo)
+                } else {
+                    1e-2 * v.abs().max(1.0)
+                }
+            };
+            for k in 0..d.n {
+                let want = z[k * d.nxu + d.nx + b.index];
+                let u = if lo <= hi {
+                    want.max(lo + push(lo)).min(hi - push(hi))
+                } else {
+                    want
+                };
+                z[k * d.nxu + d.nx + b.index] = if u.is_finite() { u } else { 0.0 };
+            }
+        }
+        z[..d.nx].copy_from_slice(&self.par.x_init);
+        for k in 0..d.n {
+            let (head, tail) = z.split_at_mut((k + 1) * d.nxu);
+            let a = self.par.args(&d, head, k, None);
+            self.model.value(StageFn::Dynamics, &a, &mut tail[..d.nx]);
+        }
+        self.eval_barriers(z, false);
+        for s in &self.safety {
+            if let SafetyKind::SoftDcbf { gamma, .. } = s.kind {
+                let decay = 1.0 - gamma.value(&self.par.p);
+                for k in 0..d.n {
+                    for i in 0..d.mo {
+                        let hv = |k| self.sc.hv[hidx(d.n, d.mo, s.barrier, k, i)];
+                        let v = hv(k + 1) - decay * hv(k);
+                        z[s.slack + k * d.mo + i] = if v < 0.0 && v.is_finite() { -v } else { 0.0 };
+                    }
+                }
+            }
+        }
+    }
+
     /// Barrier values (and Jacobians) at every stage k = 0..=N and obstacle.
     fn eval_barriers(&mut self, z: &[f64], jac: bool) {
         let d = self.d;
@@ -431,50 +489,6 @@ impl<M: OcpModel> Nlp for OcpNlp<M> {
     }
 
     fn initial_guess(&mut self, z: &mut [f64]) {
-        // Roll the dynamics out from x_init with the inputs nearest to zero strictly inside
-        // their bounds (pushed in by a tenth of a finite range, else by 1e-2 * max(1, |bound|)):
-        // an input on its bound can make the linearisation degenerate (a unicycle at v = 0
-        // cannot turn to first order). Slacks just large enough to satisfy the soft rows.
-        let d = self.d;
-        z.fill(0.0);
-        let p = &self.par.p;
-        for b in self.lay.input_bounds {
-            let lo = b.lower.map_or(f64::NEG_INFINITY, |s| s.value(p));
-            let hi = b.upper.map_or(f64::INFINITY, |s| s.value(p));
-            let push = |v: f64| {
-                if (hi - lo).is_finite() {
-                    0.1 * (hi - lo)
-                } else {
-                    1e-2 * v.abs().max(1.0)
-                }
-            };
-            let u = if lo <= hi {
-                0.0f64.max(lo + push(lo)).min(hi - push(hi))
-            } else {
-                0.0
-            };
-            for k in 0..d.n {
-                z[k * d.nxu + d.nx + b.index] = if u.is_finite() { u } else { 0.0 };
-            }
-        }
-        z[..d.nx].copy_from_slice(&self.par.x_init);
-        for k in 0..d.n {
-            let (head, tail) = z.split_at_mut((k + 1) * d.nxu);
-            let a = self.par.args(&d, head, k, None);
-            self.model.value(StageFn::Dynamics, &a, &mut tail[..d.nx]);
-        }
-        self.eval_barriers(z, false);
-        for s in &self.safety {
-            if let SafetyKind::SoftDcbf { gamma, .. } = s.kind {
-                let decay = 1.0 - gamma.value(&self.par.p);
-                for k in 0..d.n {
-                    for i in 0..d.mo {
-                        let hv = |k| self.sc.hv[hidx(d.n, d.mo, s.barrier, k, i)];
-                        let v = hv(k + 1) - decay * hv(k);
-                        z[s.slack + k * d.mo + i] = if v < 0.0 && v.is_finite() { -v } else { 0.0 };
-                    }
-                }
-            }
-        }
+        self.rollout(z, None);
     }
 }

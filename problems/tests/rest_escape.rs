@@ -1,0 +1,122 @@
+//! The unicycle's rest escape (`problems::mpc`): a robot at rest facing away from its goal is
+//! a local minimum of the MPC problem, and the controller leaves it by turning.
+
+use ocp_runtime::OcpSolver;
+use problems::controller::{Action, Human, Observation, RobotState};
+use problems::mpc::turn_toward;
+use problems::registry::{self, Kind, Robot};
+use problems::unicycle::UniOurs;
+
+const GOAL: [f64; 2] = [4.0, 0.0];
+const DT: f64 = 0.2;
+
+/// Humans parked far away, where no barrier binds.
+fn far_humans() -> Vec<Human> {
+    (0..5)
+        .map(|i| Human {
+            position: [50.0 + 2.0 * i as f64, 50.0],
+            velocity: [0.0, 0.0],
+            radius: 0.3,
+        })
+        .collect()
+}
+
+/// At the origin, at rest, facing away from the goal (heading pi).
+fn robot_facing_away() -> RobotState {
+    RobotState {
+        position: [0.0, 0.0],
+        velocity: [0.0, 0.0],
+        heading: std::f64::consts::PI,
+        speed: 0.0,
+        radius: 0.3,
+        v_pref: 1.0,
+    }
+}
+
+#[test]
+fn rest_facing_away_is_a_local_minimum_of_the_problem() {
+    // The premise of the escape: the solver alone, from its cold start, plans to stay.
+    let tuning = registry::tuning(Robot::Unicycle, Kind::Ours, Some(0.1)).expect("tuning");
+    let mut s = OcpSolver::new(UniOurs, registry::settings()).expect("solver");
+    let lay = s.layout();
+    let p: Vec<f64> = lay
+        .params
+        .iter()
+        .map(|n| match *n {
+            "gx" => GOAL[0],
+            "gy" => GOAL[1],
+            "dt" => DT,
+            _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
+        })
+        .collect();
+    s.set_params(&p).expect("params");
+    s.set_initial_state(&[0.0, 0.0, std::f64::consts::PI])
+        .expect("state");
+    for k in 0..=lay.horizon {
+        for (i, h) in far_humans().iter().enumerate() {
+            s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
+                .expect("obstacle");
+        }
+    }
+    let r = s.solve();
+    assert!(r.status.is_ok(), "{:?}", r.status);
+    let vmax = (0..lay.horizon).map(|k| s.input(k)[0]).fold(0.0, f64::max);
+    assert!(vmax <= 1e-3, "planned speed {vmax}");
+}
+
+#[test]
+fn the_controller_turns_toward_the_goal_instead_of_resting() {
+    let mut c = registry::build(Robot::Unicycle, Kind::Ours, Some(0.1)).expect("controller");
+    let humans = far_humans();
+    let mut robot = robot_facing_away();
+    let mut turned = 0.0;
+    for _ in 0..15 {
+        let obs = Observation {
+            robot,
+            goal: GOAL,
+            humans: &humans,
+            time_step: DT,
+        };
+        let d = c.act(&obs);
+        assert!(!d.solver_failed);
+        let Action::Unicycle { v, omega } = d.action else {
+            panic!("not a unicycle action: {:?}", d.action)
+        };
+        // The plant of `crowdnav` and of the model (move along the pre-step heading).
+        robot.velocity = [v * robot.heading.cos(), v * robot.heading.sin()];
+        robot.position[0] += robot.velocity[0] * DT;
+        robot.position[1] += robot.velocity[1] * DT;
+        robot.heading += omega * DT;
+        robot.speed = v;
+        turned += omega * DT;
+    }
+    assert!(turned.abs() > 2.5, "turned by {turned} rad");
+    assert!(
+        robot.position[0] > 0.5,
+        "did not head for the goal: {:?}",
+        robot.position
+    );
+}
+
+#[test]
+fn turn_toward_turns_at_the_limit_then_drives() {
+    let (w_lim, v_max) = (1.6, 1.0);
+    let mut u = vec![0.0; 20];
+    turn_toward(
+        &[0.0, 0.0, std::f64::consts::PI],
+        GOAL,
+        DT,
+        w_lim,
+        v_max,
+        &mut u,
+    );
+    let (v, w): (Vec<f64>, Vec<f64>) = u.chunks(2).map(|c| (c[0], c[1])).unzip();
+    // Pi to turn at 0.32 rad per step: 9 full-rate steps, then the rest of it.
+    assert!(w.iter().all(|w| w.abs() <= w_lim + 1e-12));
+    assert!((w[0].abs() - w_lim).abs() < 1e-12);
+    let total: f64 = w.iter().sum::<f64>() * DT;
+    assert!((total.abs() - std::f64::consts::PI).abs() < 1e-9, "{total}");
+    // No driving while the goal is more than 90 degrees off, full speed once aligned.
+    assert_eq!(v[0], 0.0);
+    assert!((v[9] - v_max).abs() < 1e-9, "{v:?}");
+}

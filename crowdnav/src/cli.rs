@@ -214,7 +214,8 @@ pub struct RunArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub case: i64,
     /// Also write the per-step states to this CSV file: `time`, the robot's `px, py, vx, vy,
-    /// heading`, then `px, py, vx, vy` of each human.
+    /// heading`, `px, py, vx, vy` of each human, and `solver_failed` (1 where the robot braked
+    /// after a failed solve).
     #[arg(long)]
     pub trajectory: Option<std::path::PathBuf>,
 }

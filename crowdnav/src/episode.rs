@@ -36,10 +36,13 @@ pub struct Snapshot {
     pub robot: [f64; 5],
     /// Humans `[px, py, vx, vy]`.
     pub humans: Vec<[f64; 4]>,
+    /// Whether the controller's solver failed (and the robot braked) in the step that led
+    /// here; false at the start.
+    pub solver_failed: bool,
 }
 
 impl Snapshot {
-    /// The current state of `env`.
+    /// The current state of `env` (`solver_failed` false: `run_episode` sets it).
     pub fn of(env: &Env) -> Snapshot {
         let r = &env.robot.state;
         Snapshot {
@@ -56,6 +59,7 @@ impl Snapshot {
                 .iter()
                 .map(|h| [h.position[0], h.position[1], h.velocity[0], h.velocity[1]])
                 .collect(),
+            solver_failed: false,
         }
     }
 }
@@ -126,7 +130,9 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool)
         let info = env.step(&decision.action);
         result.min_dist = result.min_dist.min(info.min_clearance);
         if record {
-            result.trajectory.push(Snapshot::of(env));
+            let mut snap = Snapshot::of(env);
+            snap.solver_failed = decision.solver_failed;
+            result.trajectory.push(snap);
         }
         let end = match info.outcome {
             Outcome::Nothing => None,

@@ -92,20 +92,21 @@ pub fn summary_csv(results: &[RowResult]) -> String {
 }
 
 /// One episode's states as CSV: a header, then one line per snapshot with `time`, the robot's
-/// `px, py, vx, vy, heading` and `px, py, vx, vy` of each human (full `f64` precision).
+/// `px, py, vx, vy, heading`, `px, py, vx, vy` of each human (full `f64` precision) and
+/// `solver_failed` (1 when the controller's solver failed in the step that led there).
 pub fn trajectory_csv(trajectory: &[Snapshot]) -> String {
     let humans = trajectory.first().map_or(0, |s| s.humans.len());
     let mut s = String::from("time,px,py,vx,vy,heading");
     for i in 0..humans {
         let _ = write!(s, ",h{i}_px,h{i}_py,h{i}_vx,h{i}_vy");
     }
-    s.push('\n');
+    s.push_str(",solver_failed\n");
     for snap in trajectory {
         let _ = write!(s, "{}", snap.time);
         for v in snap.robot.iter().chain(snap.humans.iter().flatten()) {
             let _ = write!(s, ",{v}");
         }
-        s.push('\n');
+        let _ = writeln!(s, ",{}", u8::from(snap.solver_failed));
     }
     s
 }

@@ -287,7 +287,15 @@ fn run_writes_the_trajectory() {
     let dir = scratch("trajectory");
     let path = dir.join("sub").join("case1.csv");
     let p = path.to_str().expect("utf-8 path");
-    let out = crowdnav(&["run", "--controller", "orca", "--case", "1", "--trajectory", p]);
+    let out = crowdnav(&[
+        "run",
+        "--controller",
+        "orca",
+        "--case",
+        "1",
+        "--trajectory",
+        p,
+    ]);
     assert_eq!(
         out.status.code(),
         Some(0),
@@ -299,12 +307,20 @@ fn run_writes_the_trajectory() {
     // A header and the initial state, then one line per step (16 steps, as printed above).
     assert_eq!(lines.len(), 1 + 1 + 16, "{text}");
     assert!(lines[0].starts_with("time,px,py,vx,vy,heading,h0_px,"));
-    assert!(lines[0].ends_with(",h4_vx,h4_vy"));
-    let first: Vec<f64> = lines[1].split(',').map(|v| v.parse().expect("number")).collect();
-    assert_eq!(first.len(), 1 + 5 + 5 * 4);
+    assert!(lines[0].ends_with(",h4_vx,h4_vy,solver_failed"));
+    let first: Vec<f64> = lines[1]
+        .split(',')
+        .map(|v| v.parse().expect("number"))
+        .collect();
+    assert_eq!(first.len(), 1 + 5 + 5 * 4 + 1);
+    // ORCA solves nothing.
+    assert!(lines[1..].iter().all(|l| l.ends_with(",0")));
     // CrowdNav's circle crossing starts the robot at rest at (0, -4).
     assert_eq!(&first[..5], &[0.0, 0.0, -4.0, 0.0, 0.0]);
-    let last: Vec<f64> = lines[17].split(',').map(|v| v.parse().expect("number")).collect();
+    let last: Vec<f64> = lines[17]
+        .split(',')
+        .map(|v| v.parse().expect("number"))
+        .collect();
     assert!((last[0] - 3.2).abs() < 1e-9, "final time {}", last[0]);
     // An unwritable path is bad input, and nothing is run.
     let file = dir.join("a-file");
@@ -322,4 +338,34 @@ fn run_writes_the_trajectory() {
         ],
         "cannot write trajectory",
     );
+}
+
+#[test]
+fn trajectory_marks_the_steps_whose_solve_failed() {
+    let dir = scratch("trajectory-failures");
+    let path = dir.join("t.csv");
+    let args = [
+        "run",
+        "--controller",
+        "Ours",
+        "--gamma",
+        "0.08",
+        "--case",
+        "91",
+        "--trajectory",
+        path.to_str().expect("utf-8 path"),
+    ];
+    let out = crowdnav(&args);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let failures: usize = text
+        .lines()
+        .find_map(|l| l.strip_prefix("solver failures "))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("failure count printed");
+    let csv = std::fs::read_to_string(&path).expect("trajectory written");
+    let marked = csv.lines().skip(1).filter(|l| l.ends_with(",1")).count();
+    assert!(failures > 0, "case 91 brakes at least once: {text}");
+    assert_eq!(marked, failures, "{csv}");
+    assert!(csv.lines().nth(1).expect("initial state").ends_with(",0"));
 }

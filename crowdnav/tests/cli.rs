@@ -351,7 +351,7 @@ fn trajectory_marks_the_steps_whose_solve_failed() {
         "--gamma",
         "0.08",
         "--case",
-        "91",
+        "373",
         "--trajectory",
         path.to_str().expect("utf-8 path"),
     ];
@@ -365,7 +365,9 @@ fn trajectory_marks_the_steps_whose_solve_failed() {
         .expect("failure count printed");
     let csv = std::fs::read_to_string(&path).expect("trajectory written");
     let marked = csv.lines().skip(1).filter(|l| l.ends_with(",1")).count();
-    assert!(failures > 0, "case 91 brakes at least once: {text}");
+    // Case 373: the D-GCBF row cannot be met at step 2 (no input keeps the next state outside
+    // the human's disc), the robot brakes and the human walks into it.
+    assert!(failures > 0, "case 373 brakes at least once: {text}");
     assert_eq!(marked, failures, "{csv}");
     assert!(csv.lines().nth(1).expect("initial state").ends_with(",0"));
 }

@@ -29,6 +29,8 @@ pub struct Convexifier {
     /// For each upper-triangular pair of each component (in iteration order), its position in
     /// the compressed-column QP Hessian.
     out_pos: Vec<usize>,
+    /// Position of each variable's diagonal entry in the compressed-column QP Hessian.
+    diag_pos: Vec<usize>,
     colptr: Vec<usize>,
     rowval: Vec<usize>,
     dense: Vec<f64>,
@@ -102,6 +104,13 @@ impl Convexifier {
             }
         }
         let (pat, out_pos) = SparsityPattern::from_coords(n, n, &pairs);
+        // Every variable is in one component, so every diagonal entry is in the pattern.
+        let mut diag_pos = vec![0usize; n];
+        for (&(r, c), &p) in pairs.iter().zip(&out_pos) {
+            if r == c {
+                diag_pos[r] = p;
+            }
+        }
         let mut colptr = vec![0usize; n + 1];
         for &c in &pat.cols {
             colptr[c + 1] += 1;
@@ -122,6 +131,7 @@ impl Convexifier {
             members,
             targets,
             out_pos,
+            diag_pos,
             colptr,
             rowval: pat.rows,
             dense: vec![0.0; off],
@@ -142,6 +152,14 @@ impl Convexifier {
         let last = *colptr.last().unwrap_or(&0);
         colptr.extend(std::iter::repeat_n(last, extra));
         (colptr, self.rowval.clone())
+    }
+
+    /// Adds `mu` to every diagonal entry of `out` (values of
+    /// [`upper_pattern`](Self::upper_pattern)).
+    pub fn shift_diagonal(&self, out: &mut [f64], mu: f64) {
+        for &p in &self.diag_pos {
+            out[p] += mu;
+        }
     }
 
     /// Convexifies `hess` (values of the shape's lower-triangular pattern) into `out`

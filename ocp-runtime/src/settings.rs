@@ -76,6 +76,14 @@ pub struct SqpSettings {
     /// indefinite). Elastic QPs use the coupled Hessian, and after 5 consecutive line searches
     /// that had to shorten the step the solve goes on without decoupling.
     pub decouple_bounds: bool,
+    /// Levenberg-Marquardt regularisation after short steps: when the line search accepts
+    /// less than half of a normal QP's step, `mu = max(10 mu, step_regularization)` is added
+    /// to the diagonal of the following normal QPs' Hessian; every full step divides `mu` by
+    /// 10 (to 0 below `step_regularization`). Where the convexified Hessian underestimates the
+    /// curvature (clipped barrier rows), the line search otherwise keeps cutting long steps to a
+    /// few percent for dozens of iterations. Elastic QPs are never regularised. `0` turns it
+    /// off.
+    pub step_regularization: f64,
     /// Initial weight of the l1 exact-penalty merit function.
     pub penalty_init: f64,
     /// The penalty is kept at least `penalty_margin * max |lambda|`.
@@ -124,6 +132,7 @@ impl Default for SqpSettings {
             min_eigenvalue: 1e-4,
             eigenvalue_fix: EigenvalueFix::Clip,
             decouple_bounds: true,
+            step_regularization: 1e-2,
             penalty_init: 10.0,
             penalty_margin: 1.1,
             armijo: 1e-4,
@@ -173,6 +182,9 @@ impl SqpSettings {
             if !positive(v) {
                 return err(field, "must be finite and positive");
             }
+        }
+        if !(self.step_regularization.is_finite() && self.step_regularization >= 0.0) {
+            return err("step_regularization", "must be finite and non-negative");
         }
         if !(self.min_eigenvalue.is_finite() && self.min_eigenvalue >= 0.0) {
             return err("min_eigenvalue", "must be finite and non-negative");
@@ -239,6 +251,8 @@ impl SqpSettingsBuilder {
         eigenvalue_fix: EigenvalueFix,
         /// See [`SqpSettings::decouple_bounds`].
         decouple_bounds: bool,
+        /// See [`SqpSettings::step_regularization`].
+        step_regularization: f64,
         /// See [`SqpSettings::penalty_init`].
         penalty_init: f64,
         /// See [`SqpSettings::penalty_margin`].

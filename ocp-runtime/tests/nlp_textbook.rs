@@ -431,3 +431,118 @@ fn decoupling_a_variable_on_its_bound_keeps_newton_steps() {
         "coupled: {coupled}, decoupled: {decoupled}"
     );
 }
+
+/// The QP Hessian diagonal of every normal QP solve on this thread (see [`Recording`]).
+thread_local! {
+    static DIAGONALS: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Clarabel behind a backend that records the Hessian diagonal of each solve.
+struct Recording {
+    inner: ocp_runtime::ClarabelQp,
+    diag: Vec<usize>,
+}
+
+impl ocp_runtime::QpBackend for Recording {
+    fn create(structure: ocp_runtime::QpStructure, settings: &SqpSettings) -> Self {
+        let diag = (0..structure.n)
+            .map(|j| {
+                (structure.p_colptr[j]..structure.p_colptr[j + 1])
+                    .find(|&k| structure.p_rowval[k] == j)
+                    .expect("diagonal in the pattern")
+            })
+            .collect();
+        Recording {
+            inner: ocp_runtime::ClarabelQp::create(structure, settings),
+            diag,
+        }
+    }
+    fn solve(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> ocp_runtime::QpStatus {
+        DIAGONALS.with(|d| {
+            d.borrow_mut()
+                .push(self.diag.iter().map(|&k| p[k]).collect())
+        });
+        self.inner.solve(p, q, a, b)
+    }
+    fn primal(&self) -> &[f64] {
+        self.inner.primal()
+    }
+    fn dual(&self) -> &[f64] {
+        self.inner.dual()
+    }
+    fn iterations(&self) -> usize {
+        self.inner.iterations()
+    }
+}
+
+/// `f = x^4 / 4 - x^2 / 2 + (y - 1)^2` from `x = 0.1`: the curvature in `x` is negative near
+/// the start (-0.97), clipping flattens it to 1e-4 and the model's step is 1000 times too long.
+fn double_well() -> Dense {
+    Dense::new(
+        2,
+        0,
+        0,
+        &[],
+        &[],
+        &[0.1, 0.3],
+        |x| x[0].powi(4) / 4.0 - x[0] * x[0] / 2.0 + (x[1] - 1.0).powi(2),
+        |x, g| {
+            g[0] = x[0].powi(3) - x[0];
+            g[1] = 2.0 * (x[1] - 1.0);
+        },
+        |_, _| {},
+        |_, _| {},
+        |x, s, _, h| {
+            h[0] = s * (3.0 * x[0] * x[0] - 1.0);
+            h[1] = 0.0;
+            h[2] = 0.0;
+            h[3] = 2.0 * s;
+        },
+    )
+}
+
+/// Solves `nlp` with `reg` as the step regularisation; returns the result, the solution and
+/// the recorded QP Hessian diagonals.
+fn solve_recorded(nlp: Dense, reg: f64) -> (ocp_runtime::SolveResult, Vec<f64>, Vec<Vec<f64>>) {
+    DIAGONALS.with(|d| d.borrow_mut().clear());
+    let st = SqpSettings {
+        step_regularization: reg,
+        ..settings()
+    };
+    let mut s = SqpSolver::<Dense, Recording>::new(nlp, st).expect("solver");
+    let r = s.solve();
+    let diag = DIAGONALS.with(|d| d.borrow().clone());
+    (r, s.primal().to_vec(), diag)
+}
+
+#[test]
+fn short_steps_regularise_the_following_qps() {
+    let (r0, z0, d0) = solve_recorded(double_well(), 0.0);
+    let (r1, z1, d1) = solve_recorded(double_well(), 1e-2);
+    for (r, z) in [(&r0, &z0), (&r1, &z1)] {
+        assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+        // A minimum of the double well: x = +-1, y = 1.
+        assert!(
+            (z[0].abs() - 1.0).abs() < 1e-6 && (z[1] - 1.0).abs() < 1e-6,
+            "{z:?}"
+        );
+    }
+    // The first QP sees the clipped curvature 1e-4 in x; its step is cut to about 1e-3 of
+    // its length, so the next normal QP of the regularised solve, at the same iterate, has
+    // exactly 1e-2 added to the diagonal.
+    // (QP 1 is the second-order correction of the rejected full step, same Hessian.)
+    assert_eq!(d0[..2], d1[..2], "the first QPs are the same");
+    assert_eq!(d0[0], vec![1e-4, 2.0], "clipped curvature in x");
+    let shift: Vec<f64> = d1[2].iter().zip(&d0[2]).map(|(a, b)| a - b).collect();
+    for s in &shift {
+        assert!((s - 1e-2).abs() < 1e-12, "diagonal shift {shift:?}");
+    }
+    // Full steps near the minimum take the regularisation away again: the last QP has the
+    // exact curvature 2 in y.
+    let last = d1.last().expect("QPs recorded");
+    assert!((last[1] - 2.0).abs() < 1e-12, "last diagonal {last:?}");
+    println!(
+        "SQP iterations without / with regularisation: {} / {}",
+        r0.sqp_iterations, r1.sqp_iterations
+    );
+}

@@ -16,6 +16,12 @@
 //! solution the residuals of an inexact QP, weighted by the penalty, can outweigh the predicted
 //! decrease. A second failure ends the solve with [`SolveStatus::NumericalError`].
 //!
+//! When a line search accepts less than half of a normal step, the following normal QPs get
+//! `mu I` added to their convexified Hessian (Levenberg-Marquardt), `mu` growing tenfold per
+//! short step from [`SqpSettings::step_regularization`] and shrinking tenfold per full step:
+//! where clipping removed the curvature of the barrier rows, the QP's steps are otherwise
+//! too long, and the line search cuts them to a few percent for dozens of iterations.
+//!
 //! If a QP is infeasible (or the QP solver fails), the elastic QP of [`crate::qp`] is solved
 //! instead; its weight grows tenfold per elastic iteration. While the violation exceeds the
 //! feasibility tolerance, an elastic iteration counts as having reached a (local) minimiser
@@ -53,6 +59,10 @@ use infeasibility::VIOLATION_KKT_TOL;
 use kkt::all_finite;
 pub use kkt::{inf_violation, kkt_residuals, l1_violation};
 
+/// A normal step accepted at less than this length raises the step regularisation.
+const REGULARIZE_BELOW: f64 = 0.5;
+/// Growth (after a short step) and decay (after a full step) of the step regularisation.
+const REGULARIZATION_FACTOR: f64 = 10.0;
 /// An elastic iteration stalls when the violation falls by less than this fraction.
 const STALL_DECREASE: f64 = 1e-3;
 /// Consecutive stalled elastic iterations after which the violation counts as minimised.
@@ -276,6 +286,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         let mut theta_prev = f64::INFINITY;
         // Consecutive shortened steps with bound decoupling; at the limit it stays off.
         let mut short_steps = 0usize;
+        // Step regularisation added to the QP Hessian's diagonal (normal QPs only).
+        let mut reg = 0.0f64;
         let (n, m) = (self.shape.n, self.shape.m());
         let (nl, nu_b) = (self.lo.len(), self.up.len());
         loop {
@@ -295,7 +307,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                     return res;
                 }
             }
-            // Hessian and convexification.
+            // Hessian and convexification (plus the step regularisation of normal QPs).
             let lam: &[f64] = match st.hessian {
                 HessianMode::Exact => &self.lam,
                 HessianMode::GaussNewton => &self.zeros,
@@ -320,6 +332,9 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 mirror,
                 &mut self.pv,
             );
+            if reg > 0.0 {
+                self.conv.shift_diagonal(&mut self.pv, reg);
+            }
             // QP, elastic if needed.
             self.asm
                 .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
@@ -334,7 +349,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             } else {
                 // The violation is minimised with the coupled Hessian: the elastic steps leave
                 // the bounds more often than they keep them.
-                if decoupled {
+                if decoupled || reg > 0.0 {
                     self.conv
                         .convexify(&self.hess, st.min_eigenvalue, mirror, &mut self.pv);
                 }
@@ -462,6 +477,17 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             };
             if decoupled {
                 short_steps = if alpha < 1.0 { short_steps + 1 } else { 0 };
+            }
+            let r0 = st.step_regularization;
+            if r0 > 0.0 && !elastic {
+                if alpha < REGULARIZE_BELOW {
+                    reg = (reg * REGULARIZATION_FACTOR).max(r0);
+                } else if alpha == 1.0 {
+                    reg /= REGULARIZATION_FACTOR;
+                    if reg < r0 {
+                        reg = 0.0;
+                    }
+                }
             }
             std::mem::swap(&mut self.z, &mut self.zt);
             self.project();

@@ -432,8 +432,8 @@ fn decoupling_a_variable_on_its_bound_keeps_newton_steps() {
     );
 }
 
-/// The QP Hessian diagonal of every normal QP solve on this thread (see [`Recording`]).
 thread_local! {
+    /// The QP Hessian diagonal of every solve through [`Recording`] on this thread.
     static DIAGONALS: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 

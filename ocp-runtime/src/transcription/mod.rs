@@ -1,4 +1,4 @@
-//! Multiple shooting of an [`OcpModel`] into an [`Nlp`], in the canonical ordering of
+//! Multiple shooting of an [`OcpModel`] into an [`Nlp`](crate::nlp::Nlp), in the canonical ordering of
 //! `docs/controllers.md`.
 //!
 //! Variables: `z = [x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N, zeta]`; the slack block holds,
@@ -124,7 +124,7 @@ struct Scratch {
     hjoff: Vec<usize>,
 }
 
-/// An [`OcpModel`] transcribed by multiple shooting into an [`Nlp`].
+/// An [`OcpModel`] transcribed by multiple shooting into an [`Nlp`](crate::nlp::Nlp).
 pub struct OcpNlp<M: OcpModel> {
     model: M,
     lay: &'static ModelLayout,

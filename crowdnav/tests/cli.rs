@@ -285,17 +285,19 @@ fn solver_option_reaches_the_controllers() {
 #[test]
 fn run_writes_the_trajectory() {
     let dir = scratch("trajectory");
+    let args = |p| {
+        [
+            "run",
+            "--controller",
+            "orca",
+            "--case",
+            "1",
+            "--trajectory",
+            p,
+        ]
+    };
     let path = dir.join("sub").join("case1.csv");
-    let p = path.to_str().expect("utf-8 path");
-    let out = crowdnav(&[
-        "run",
-        "--controller",
-        "orca",
-        "--case",
-        "1",
-        "--trajectory",
-        p,
-    ]);
+    let out = crowdnav(&args(path.to_str().expect("utf-8 path")));
     assert_eq!(
         out.status.code(),
         Some(0),
@@ -327,15 +329,7 @@ fn run_writes_the_trajectory() {
     std::fs::write(&file, b"x").expect("file");
     let bad = file.join("t.csv");
     assert_one_line_error(
-        &[
-            "run",
-            "--controller",
-            "orca",
-            "--case",
-            "1",
-            "--trajectory",
-            bad.to_str().expect("utf-8"),
-        ],
+        &args(bad.to_str().expect("utf-8 path")),
         "cannot write trajectory",
     );
 }

@@ -195,20 +195,7 @@ impl<M: OcpModel> OcpSolver<M> {
     /// the initial state and parameters first: the rollout and the bounds use them.
     pub fn set_warm_start_from_inputs(&mut self, u: &[f64]) -> Result<(), InputError> {
         let lay = self.layout();
-        let want = lay.horizon * lay.nu();
-        if u.len() != want {
-            return Err(InputError::WrongLength {
-                what: "inputs",
-                expected: want,
-                got: u.len(),
-            });
-        }
-        if let Some(index) = u.iter().position(|v| !v.is_finite()) {
-            return Err(InputError::NonFinite {
-                what: "inputs",
-                index,
-            });
-        }
+        InputError::check("inputs", u, lay.horizon * lay.nu())?;
         if let Some(e) = self.sqp.nlp().check_inputs() {
             return Err(e);
         }

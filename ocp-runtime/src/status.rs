@@ -69,6 +69,24 @@ pub enum InputError {
     },
 }
 
+impl InputError {
+    /// `Ok` when `v` has length `len` and only finite entries; otherwise the first problem,
+    /// as `what`.
+    pub(crate) fn check(what: &'static str, v: &[f64], len: usize) -> Result<(), InputError> {
+        if v.len() != len {
+            return Err(InputError::WrongLength {
+                what,
+                expected: len,
+                got: v.len(),
+            });
+        }
+        match v.iter().position(|x| !x.is_finite()) {
+            Some(index) => Err(InputError::NonFinite { what, index }),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Scaled KKT residuals at the returned point.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct KktResiduals {

@@ -68,8 +68,9 @@ pub struct MpcController<M: OcpModel> {
     x0: Vec<f64>,
     order: Vec<usize>,
     warm: bool,
-    /// The unicycle's turn-rate bound parameter (for the rest escape).
-    w_max_index: Option<usize>,
+    /// The unicycle's `(w_max, v_max)` parameter indices: the rest escape is on when the
+    /// model has both.
+    escape_params: Option<(usize, usize)>,
     /// The rest escape's buffers: its inputs, and the rest plan kept while it is tried.
     escape_u: Vec<f64>,
     rest_z: Vec<f64>,
@@ -154,8 +155,8 @@ impl<M: OcpModel> MpcController<M> {
         ];
         let dt_index = index("dt").ok_or(SetupError::MissingParam("dt"))?;
         let x0 = vec![0.0; layout.nx()];
-        let w_max_index = match robot {
-            RobotMap::Unicycle => index("w_max"),
+        let escape_params = match robot {
+            RobotMap::Unicycle => index("w_max").zip(index("v_max")),
             RobotMap::DoubleIntegrator => None,
         };
         let solver =
@@ -171,7 +172,7 @@ impl<M: OcpModel> MpcController<M> {
             x0,
             order: Vec::new(),
             warm: false,
-            w_max_index,
+            escape_params,
             escape_u: vec![0.0; layout.horizon * layout.nu()],
             rest_z: vec![0.0; n],
             rest_lam: vec![0.0; m],
@@ -237,7 +238,7 @@ impl<M: OcpModel> MpcController<M> {
     /// Whether the current plan keeps a unicycle at rest over the whole horizon.
     fn plans_rest(&self) -> bool {
         let horizon = self.solver.layout().horizon;
-        self.w_max_index.is_some()
+        self.escape_params.is_some()
             && (0..horizon).all(|k| self.solver.input(k)[0].abs() <= REST_SPEED)
     }
 
@@ -246,20 +247,13 @@ impl<M: OcpModel> MpcController<M> {
     /// plan is restored. Returns whether a usable plan is in place (restoring the solver's own
     /// finite vectors cannot fail; if it did, the step counts as a failure).
     fn escape_rest(&mut self, obs: &Observation<'_>, rest: &SolveResult) -> bool {
-        let Some(wi) = self.w_max_index else {
+        let Some((wi, vi)) = self.escape_params else {
             return true;
         };
         self.rest_z.copy_from_slice(self.solver.primal());
         self.rest_lam.copy_from_slice(self.solver.multipliers());
         // Strictly inside the bounds, as the rollout moves every input.
-        let w_lim = 0.8 * self.params[wi];
-        let v_max = self
-            .solver
-            .layout()
-            .params
-            .iter()
-            .position(|p| *p == "v_max")
-            .map_or(1.0, |i| self.params[i]);
+        let (w_lim, v_max) = (0.8 * self.params[wi], self.params[vi]);
         turn_toward(
             &self.x0,
             obs.goal,

@@ -198,22 +198,9 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// Sets the starting point and multipliers of the next solve (lengths must match; a
     /// mismatch is reported and nothing is changed).
     pub fn set_warm_start(&mut self, z: &[f64], lambda: Option<&[f64]>) -> Result<(), InputError> {
-        let chk = |what, v: &[f64], len| -> Result<(), InputError> {
-            if v.len() != len {
-                return Err(InputError::WrongLength {
-                    what,
-                    expected: len,
-                    got: v.len(),
-                });
-            }
-            match v.iter().position(|x| !x.is_finite()) {
-                Some(index) => Err(InputError::NonFinite { what, index }),
-                None => Ok(()),
-            }
-        };
-        chk("primal", z, self.z.len())?;
+        InputError::check("primal", z, self.z.len())?;
         if let Some(l) = lambda {
-            chk("multipliers", l, self.lam.len())?;
+            InputError::check("multipliers", l, self.lam.len())?;
             self.lam.copy_from_slice(l);
         } else {
             self.lam.fill(0.0);

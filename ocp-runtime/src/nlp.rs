@@ -177,4 +177,16 @@ pub trait Nlp {
     fn initial_guess(&mut self, z: &mut [f64]) {
         z.fill(0.0);
     }
+    /// Number of alternative starting points offered to the multistart that precedes an
+    /// `Infeasible` verdict ([`SqpSettings::multistart`](crate::SqpSettings::multistart)).
+    /// None by default.
+    fn restart_points(&self) -> usize {
+        0
+    }
+    /// Writes alternative starting point `index < restart_points()` into `z` (the solver
+    /// projects it onto the bounds).
+    fn restart_point(&mut self, index: usize, z: &mut [f64]) {
+        let _ = index;
+        self.initial_guess(z);
+    }
 }

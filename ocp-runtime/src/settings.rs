@@ -36,6 +36,21 @@ pub enum SqpMode {
     Rti,
 }
 
+/// When [`crate::SqpSolver::solve`] tries other starting points before it gives up (see
+/// [`SqpSettings::multistart`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Multistart {
+    /// Never: every verdict comes from the one start.
+    Off,
+    /// Before an [`Infeasible`](crate::SolveStatus::Infeasible) verdict.
+    #[default]
+    Infeasible,
+    /// Before every verdict but `Solved` and `TimeLimit`: also after a numerical failure and
+    /// at the iteration limit (which then applies to each start, so a call can take
+    /// `max_iter` iterations per start).
+    Failure,
+}
+
 /// A setting with an invalid value.
 #[derive(Clone, Copy, Debug, PartialEq, Error)]
 #[error("invalid setting `{field}`: {reason}")]
@@ -106,6 +121,15 @@ pub struct SqpSettings {
     /// rank, typically a cold start); it costs a second elastic phase on every truly
     /// infeasible problem.
     pub infeasibility_restart: bool,
+    /// Which failures of full SQP are first confirmed from other starting points: the NLP's
+    /// initial guess (unless the failed solve started there) and each of its alternative
+    /// starts ([`Nlp::restart_point`](crate::Nlp::restart_point); for an optimal-control
+    /// problem: rollouts with each bounded input at each of its bounds). The first restart
+    /// that solves is returned; after an `Infeasible` verdict also the first that stops at a
+    /// limit at a feasible point. `Infeasible` then means that the violation has a local
+    /// minimiser above the tolerance from every one of these starts, which is as much as a
+    /// local method can certify. Costs nothing on problems the first start solves.
+    pub multistart: Multistart,
     /// Maximum interior-point iterations of one QP.
     pub qp_max_iter: u32,
     /// Absolute and relative gap and feasibility tolerance of the QP solver.
@@ -142,6 +166,7 @@ impl Default for SqpSettings {
             elastic_penalty: 1e3,
             elastic_penalty_max: 1e8,
             infeasibility_restart: true,
+            multistart: Multistart::Infeasible,
             qp_max_iter: 100,
             qp_tol: 1e-9,
             qp_equilibrate: true,
@@ -271,6 +296,8 @@ impl SqpSettingsBuilder {
         elastic_penalty_max: f64,
         /// See [`SqpSettings::infeasibility_restart`].
         infeasibility_restart: bool,
+        /// See [`SqpSettings::multistart`].
+        multistart: Multistart,
         /// See [`SqpSettings::qp_max_iter`].
         qp_max_iter: u32,
         /// See [`SqpSettings::qp_tol`].

@@ -131,6 +131,10 @@ pub struct SolveResult {
     pub elastic_iterations: usize,
     /// Number of second-order-correction QPs (not counted in `sqp_iterations`).
     pub soc_iterations: usize,
+    /// Solves restarted from other starting points after a failure
+    /// ([`SqpSettings::multistart`](crate::SqpSettings::multistart)); the counters above
+    /// include their iterations.
+    pub restarts: usize,
     /// Objective at the returned point (`NaN` never: infinite when unknown).
     pub objective: f64,
     /// KKT residuals at the returned point and multipliers.
@@ -149,6 +153,7 @@ impl SolveResult {
             qp_iterations: 0,
             elastic_iterations: 0,
             soc_iterations: 0,
+            restarts: 0,
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Duration::ZERO,

@@ -125,3 +125,43 @@ fn repeated_solves_allocation_count() {
     println!("allocations over 10 solves ({qps} QPs): {count}");
     assert_eq!(count, qps, "{count} allocations over {qps} QPs");
 }
+
+/// An infeasible hard CBF (a human right ahead of a robot moving at 1 m/s), solved cold each
+/// time: the first start and the four restarts of the multistart end `Infeasible`, and the
+/// verdict's iterate is restored, all without allocating (Clarabel's one allocation per QP
+/// aside).
+#[test]
+fn multistart_allocation_count() {
+    let mut s = OcpSolver::new(Di(Kind::Dcbf), SqpSettings::default()).unwrap();
+    s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
+    s.set_params(&Di(Kind::Dcbf).params([6.0, 0.0], 0.1))
+        .unwrap();
+    for k in 0..=common::N {
+        for i in 0..common::M {
+            let o = if i == 0 {
+                [0.9, 0.0, 0.3]
+            } else {
+                [-20.0, 10.0 * i as f64, 0.3]
+            };
+            s.set_obstacle(k, i, &o).unwrap();
+        }
+    }
+    let mut run = |s: &mut OcpSolver<Di>| {
+        s.reset_warm_start();
+        let r = s.solve();
+        assert_eq!(r.status, ocp_runtime::SolveStatus::Infeasible, "{r:?}");
+        assert_eq!(r.restarts, 4);
+        r.sqp_iterations + r.elastic_iterations + r.soc_iterations
+    };
+    for _ in 0..2 {
+        run(&mut s);
+    }
+    let mut qps = 0;
+    let (_, count) = counted(|| {
+        for _ in 0..3 {
+            qps += run(&mut s);
+        }
+    });
+    println!("allocations over 3 infeasible solves ({qps} QPs): {count}");
+    assert_eq!(count, qps, "{count} allocations over {qps} QPs");
+}

@@ -453,3 +453,34 @@ fn warm_start_from_inputs_rolls_the_dynamics_out() {
         })
     );
 }
+
+/// The transcription's alternative starts: one rollout per finite side of each input bound
+/// (`|a_x|, |a_y| <= a_max = 1`), that input held at its bound moved inside by a tenth of the
+/// range (to -0.8 or 0.8) over the whole horizon, every other input zero.
+#[test]
+fn restart_points_hold_one_input_at_each_bound() {
+    let s = solver(Kind::Dcbf, SqpSettings::default());
+    let mut nlp = OcpNlp::new(Di(Kind::Dcbf)).unwrap();
+    let x0 = [0.5, -0.2, 0.3, 0.1];
+    nlp.set_initial_state(&x0).unwrap();
+    nlp.set_params(&Di(Kind::Dcbf).params([6.0, 0.0], 0.1))
+        .unwrap();
+    assert_eq!(nlp.restart_points(), 4);
+    let mut z = vec![f64::NAN; s.num_variables()];
+    for (index, held) in [[-0.8, 0.0], [0.8, 0.0], [0.0, -0.8], [0.0, 0.8]]
+        .iter()
+        .enumerate()
+    {
+        nlp.restart_point(index, &mut z);
+        let mut x = x0;
+        for k in 0..=N {
+            let o = nlp.state_offset(k);
+            assert_eq!(&z[o..o + 4], &x[..], "start {index}, stage {k}");
+            if k < N {
+                let o = nlp.input_offset(k);
+                assert_eq!(&z[o..o + 2], &held[..], "start {index}, stage {k}");
+                x = step(&x, held, 0.2);
+            }
+        }
+    }
+}

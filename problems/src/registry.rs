@@ -2,7 +2,7 @@
 
 use crate::controller::Controller;
 use crate::mpc::{MpcController, ParamValue, RobotMap};
-use ocp_runtime::{OcpModel, SqpMode, SqpSettings};
+use ocp_runtime::{Multistart, OcpModel, SqpMode, SqpSettings};
 use std::fmt;
 
 /// The robot model a controller drives.
@@ -167,6 +167,16 @@ pub fn tuning(
 /// integrator), of 1 of unicycle MPC-D-CBF (S 0.468 -> 0.470) and of 8 of unicycle MPC-DC (S
 /// 0.400 both times), and cut the mean solve time of the hard controllers by 10-18 %: an
 /// infeasible verdict takes 7-13 instead of 12-18 SQP iterations.
+///
+/// No multistart either ([`SqpSettings::multistart`]): a failed solve brakes at once, as
+/// with the paper's single-start IPOPT. Measured on 300 training cases (`--phase train`),
+/// against `Off` in the same session: on the double integrator, restarts before `Infeasible`
+/// verdicts left Ours and SCMPC-CBF unchanged, raised MPC-DC's S from 0.663 to 0.730, lowered
+/// MPC-D-CBF's by up to 0.030 and took the table from 97 s to 175 s; restarts after every
+/// failure moved Ours by at most +0.004. On the unicycle (MPC-DC and Ours), restarts before
+/// `Infeasible` only changed S by -0.010 to 0 at twice the time; after every failure, Ours
+/// gained 0 / +0.013 / +0.033 at gamma 0.08 / 0.10 / 0.12, but its mean solve time rose to
+/// 2.0-5.2 ms and the rows took 3.6 times as long, beyond the tables' time budget.
 pub fn settings() -> SqpSettings {
     SqpSettings::builder()
         .tol_stationarity(1e-4)
@@ -174,6 +184,7 @@ pub fn settings() -> SqpSettings {
         .qp_tol(1e-7)
         .qp_max_step_fraction(0.999)
         .infeasibility_restart(false)
+        .multistart(Multistart::Off)
         .build()
         .unwrap_or_default()
 }

@@ -17,7 +17,7 @@ use cross_validation::compare::rel_err;
 use cross_validation::fixtures::{self, Instance};
 use cross_validation::kkt::{CasadiNlp, Kkt};
 use cross_validation::{manifest, specs};
-use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
+use ocp_runtime::{Multistart, OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -39,6 +39,8 @@ struct Summary {
     other_lower: usize,
     infeasible_agreed: usize,
     feasible_after_all: usize,
+    /// Instances whose outcome came from a restart ([`Multistart::Failure`]).
+    restarted: usize,
     skipped: usize,
     failures: Vec<String>,
     /// Failures of instances listed in `KNOWN_GAPS` (ids), reported but not failing the test.
@@ -77,7 +79,7 @@ impl Summary {
     fn line(&self) -> String {
         format!(
             "{:10} instances {:3}  agreed {:3}  other-minimum (KKT ok) {:2} (lower objective {:2})  infeasible agreed {:3}  \
-             (IPOPT infeasible, KKT point found {:2})  skipped {:2}  failed {:2}  | max |du| agreed {:.1e}, max KKT other {:.1e}, \
+             (IPOPT infeasible, KKT point found {:2})  from a restart {:2}  skipped {:2}  failed {:2}  | max |du| agreed {:.1e}, max KKT other {:.1e}, \
              max KKT of IPOPT's solutions {:.1e}, \
              max NLP eval err {:.1e}, {:.1} s",
             self.spec,
@@ -87,6 +89,7 @@ impl Summary {
             self.other_lower,
             self.infeasible_agreed,
             self.feasible_after_all,
+            self.restarted,
             self.skipped,
             self.failures.len(),
             self.max_du_agreed,
@@ -104,11 +107,15 @@ impl Summary {
 /// and `||grad f||_inf` reaches a few hundred on these problems (`alpha = 100`, `w_term = 10`),
 /// a scale of at most about 5, so the tolerance is set to `1e-7` for a converged point to meet
 /// the unscaled [`KKT_TOL`] that IPOPT's solutions (solved to `1e-10`) are held to.
-/// Iterations: up to 200.
+/// Iterations: up to 200 per start. A failed solve is repeated from the other starting points
+/// of the transcription ([`Multistart::Failure`]: a rollout with zero inputs, then one per
+/// input bound), as a user who needs an answer would; `docs/validation.md` gives the outcome
+/// with the runtime's default (restarts before an `Infeasible` verdict only) and without.
 fn settings() -> SqpSettings {
     SqpSettings::builder()
         .tol_stationarity(1e-7)
         .max_iter(200)
+        .multistart(Multistart::Failure)
         .build()
         .expect("settings")
 }
@@ -255,6 +262,9 @@ fn run<M: OcpModel + Default>(spec: &str) -> Summary {
         }
         s.set_warm_start(&z0, None).expect("initial guess");
         let r = s.solve();
+        if r.restarts > 0 && r.status == SolveStatus::Solved {
+            sum.restarted += 1;
+        }
         match inst.status.as_str() {
             "Solve_Succeeded" if inst.success => {
                 if r.status != SolveStatus::Solved {

@@ -39,6 +39,10 @@
 //! loses rank there) without being a minimiser. The second time, the solve ends with
 //! [`SolveStatus::Infeasible`]; so does a failed line search in elastic mode.
 //!
+//! A solve that ends `Infeasible`, in a numerical failure or at the iteration limit is then
+//! repeated from the NLP's other starting points ([`SqpSettings::multistart`]), and the first
+//! that solves is returned.
+//!
 //! Iterates stay inside the variable bounds (the start is projected onto them and every step
 //! is a convex combination), so bounds never enter the merit function.
 
@@ -46,13 +50,14 @@ use crate::clarabel_qp::ClarabelQp;
 use crate::convexify::Convexifier;
 use crate::nlp::{Nlp, NlpShape};
 use crate::qp::{QpAssembly, QpBackend, QpStatus};
-use crate::settings::{EigenvalueFix, HessianMode, SqpMode, SqpSettings};
+use crate::settings::{EigenvalueFix, HessianMode, Multistart, SqpMode, SqpSettings};
 use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
 use std::time::Instant;
 use thiserror::Error;
 
 mod infeasibility;
 mod kkt;
+mod multistart;
 mod step;
 
 use infeasibility::VIOLATION_KKT_TOL;
@@ -106,6 +111,11 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     zeros: Vec<f64>,
     r: Vec<f64>,
     bs: Vec<f64>,
+    /// The iterate of an `Infeasible` verdict, kept while the multistart runs.
+    keep_z: Vec<f64>,
+    keep_lam: Vec<f64>,
+    keep_mul: Vec<f64>,
+    keep_muu: Vec<f64>,
     f: f64,
     warm: bool,
 }
@@ -151,6 +161,10 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             zeros: vec![0.0; m],
             r: vec![0.0; n],
             bs: vec![0.0; m + nl + nu],
+            keep_z: vec![0.0; n],
+            keep_lam: vec![0.0; m],
+            keep_mul: vec![0.0; nl],
+            keep_muu: vec![0.0; nu],
             f: f64::INFINITY,
             warm: false,
             shape,
@@ -235,7 +249,19 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// after construction or [`reset_warm_start`](Self::reset_warm_start).
     pub fn solve(&mut self) -> SolveResult {
         let t0 = Instant::now();
+        let from_guess = !self.warm;
         let mut res = self.solve_inner(t0);
+        let retry = match (self.settings.mode, self.settings.multistart) {
+            (SqpMode::Rti, _) | (_, Multistart::Off) => false,
+            (_, Multistart::Infeasible) => res.status == SolveStatus::Infeasible,
+            (_, Multistart::Failure) => matches!(
+                res.status,
+                SolveStatus::Infeasible | SolveStatus::NumericalError | SolveStatus::MaxIterations
+            ),
+        };
+        if retry {
+            res = self.multistart(t0, res, from_guess);
+        }
         res.solve_time = t0.elapsed();
         if !res.objective.is_finite() {
             res.objective = f64::INFINITY;

@@ -27,6 +27,13 @@ impl<M: OcpModel> OcpNlp<M> {
                 z[o..o + nu].copy_from_slice(&u[k * nu..(k + 1) * nu]);
             }
         }
+        self.rollout_inputs_of(z);
+    }
+
+    /// [`rollout`](Self::rollout) with the inputs already in `z`'s input entries (its other
+    /// entries are overwritten).
+    fn rollout_inputs_of(&mut self, z: &mut [f64]) {
+        let d = self.d;
         let p = &self.par.p;
         for b in self.lay.input_bounds {
             let lo = b.lower.map_or(f64::NEG_INFINITY, |s| s.value(p));
@@ -490,5 +497,34 @@ impl<M: OcpModel> Nlp for OcpNlp<M> {
 
     fn initial_guess(&mut self, z: &mut [f64]) {
         self.rollout(z, None);
+    }
+
+    /// One per finite side of each input bound.
+    fn restart_points(&self) -> usize {
+        let sides = |b: &crate::model::Bound| {
+            usize::from(b.lower.is_some()) + usize::from(b.upper.is_some())
+        };
+        self.lay.input_bounds.iter().map(sides).sum()
+    }
+
+    /// The rollout with every input zero except one held at one of its bounds over the
+    /// whole horizon (moved inside as in [`initial_guess`](Nlp::initial_guess)), in the order
+    /// of the input bounds, lower side first.
+    fn restart_point(&mut self, index: usize, z: &mut [f64]) {
+        let d = self.d;
+        z.fill(0.0);
+        let sides = self.lay.input_bounds.iter().flat_map(|b| {
+            [b.lower, b.upper]
+                .into_iter()
+                .flatten()
+                .map(move |v| (b.index, v))
+        });
+        if let Some((j, v)) = sides.into_iter().nth(index) {
+            let v = v.value(&self.par.p);
+            for k in 0..d.n {
+                z[k * d.nxu + d.nx + j] = if v.is_finite() { v } else { 0.0 };
+            }
+        }
+        self.rollout_inputs_of(z);
     }
 }

@@ -5,8 +5,8 @@ use crate::env::EnvConfig;
 use crate::scenario::{Crossing, Phase, ScenarioConfig};
 use crate::table::DEFAULT_GAMMAS;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use ocp_runtime::SqpMode;
-use problems::registry::Robot;
+use ocp_runtime::{Multistart, SqpMode, SqpSettings};
+use problems::registry::{self, Robot};
 use std::path::PathBuf;
 
 /// An error for the user: a message and the process exit code.
@@ -137,6 +137,21 @@ pub struct EnvArgs {
     /// How the MPC controllers solve their problem at each control step.
     #[arg(long, value_enum, default_value = "sqp")]
     pub solver: SolverArg,
+    /// When a failed MPC solve is repeated from other starting points before the robot
+    /// brakes (`SqpSettings::multistart`; off in the paper's tables).
+    #[arg(long, value_enum, default_value = "off")]
+    pub multistart: MultistartArg,
+}
+
+/// `--multistart`: which solver failures are retried from other rollouts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MultistartArg {
+    /// Never: a failed solve brakes at once.
+    Off,
+    /// Before an infeasibility verdict.
+    Infeasible,
+    /// After every failure (infeasible, numerical error, iteration limit).
+    Failure,
 }
 
 /// `--solver`: the iteration scheme of the MPC controllers.
@@ -146,6 +161,22 @@ pub enum SolverArg {
     Sqp,
     /// One real-time iteration (a single QP and a full step) per control step.
     Rti,
+}
+
+impl EnvArgs {
+    /// The MPC controllers' solver settings: `registry::settings_for(--solver)` with the
+    /// `--multistart` choice.
+    pub fn settings(&self) -> SqpSettings {
+        let multistart = match self.multistart {
+            MultistartArg::Off => Multistart::Off,
+            MultistartArg::Infeasible => Multistart::Infeasible,
+            MultistartArg::Failure => Multistart::Failure,
+        };
+        SqpSettings {
+            multistart,
+            ..registry::settings_for(self.solver.mode())
+        }
+    }
 }
 
 impl SolverArg {

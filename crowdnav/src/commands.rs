@@ -45,7 +45,7 @@ pub fn run_config(env: &EnvArgs) -> Result<RunConfig, CliError> {
         env: env.config()?,
         phase: env.phase(),
         overrides: env.overrides.clone(),
-        mode: env.solver.mode(),
+        settings: env.settings(),
     })
 }
 

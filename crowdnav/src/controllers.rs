@@ -1,7 +1,7 @@
 //! Controllers by name: the ORCA baseline of this crate and the MPC controllers of `problems`.
 
 use crate::orca_policy::OrcaPolicy;
-use ocp_runtime::SqpMode;
+use ocp_runtime::SqpSettings;
 use problems::controller::Controller;
 use problems::registry::{self, Kind, RegistryError, Robot};
 use std::fmt;
@@ -83,20 +83,20 @@ impl ControllerKind {
     }
 
     /// A fresh instance for `robot` (gamma only where [`Self::uses_gamma`]), with the MPC
-    /// tuning `overrides` and iteration scheme `mode` (both ignored by ORCA).
+    /// tuning `overrides` and solver `settings` (both ignored by ORCA).
     pub fn build(
         self,
         robot: Robot,
         gamma: Option<f64>,
         overrides: &[(String, f64)],
-        mode: SqpMode,
+        settings: SqpSettings,
     ) -> Result<Box<dyn Controller>, ControllerError> {
         if let Some(g) = gamma {
             check_gamma(g)?;
         }
         match self {
             ControllerKind::Orca => Ok(Box::new(OrcaPolicy::new())),
-            ControllerKind::Mpc(k) => registry::build_tuned(robot, k, gamma, overrides, mode)
+            ControllerKind::Mpc(k) => registry::build_tuned(robot, k, gamma, overrides, settings)
                 .map_err(ControllerError::Registry),
         }
     }

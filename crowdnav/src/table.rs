@@ -6,7 +6,7 @@ use crate::env::{Env, EnvConfig, EnvError};
 use crate::episode::{run_episode, EpisodeOutcome, EpisodeResult};
 use crate::scenario::Phase;
 use indicatif::{ProgressBar, ProgressStyle};
-use ocp_runtime::SqpMode;
+use ocp_runtime::SqpSettings;
 use problems::registry::Robot;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -53,8 +53,9 @@ pub struct RunConfig {
     pub phase: Phase,
     /// Overrides of the MPC controllers' tuning (`NAME=VALUE`).
     pub overrides: Vec<(String, f64)>,
-    /// How the MPC controllers solve each step: full SQP or one real-time iteration.
-    pub mode: SqpMode,
+    /// The MPC controllers' solver settings (full SQP or one real-time iteration per step,
+    /// multistart).
+    pub settings: SqpSettings,
 }
 
 /// Why a run could not be done.
@@ -80,7 +81,7 @@ pub fn run_case(
 ) -> Result<EpisodeResult, RunError> {
     let mut controller =
         row.controller
-            .build(config.robot, row.gamma, &config.overrides, config.mode)?;
+            .build(config.robot, row.gamma, &config.overrides, config.settings)?;
     let mut env = Env::new(config.env, config.phase, case)?;
     Ok(run_episode(&mut env, controller.as_mut(), record))
 }
@@ -155,7 +156,7 @@ pub fn run_table(
 ) -> Result<Vec<RowResult>, RunError> {
     for row in rows {
         row.controller
-            .build(config.robot, row.gamma, &config.overrides, config.mode)?;
+            .build(config.robot, row.gamma, &config.overrides, config.settings)?;
     }
     // Check the case range once before starting.
     if cases > 0 {

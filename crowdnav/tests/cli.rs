@@ -283,6 +283,37 @@ fn solver_option_reaches_the_controllers() {
 }
 
 #[test]
+fn multistart_option_reaches_the_controllers() {
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", "--controller", "MPC-DC", "--case", "2"];
+        args.extend_from_slice(extra);
+        let out = crowdnav(&args);
+        assert_eq!(out.status.code(), Some(0));
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        let line = |key: &str| {
+            let l = text.lines().find(|l| l.starts_with(key));
+            l.unwrap_or_else(|| panic!("no `{key}` in {text}"))
+                .to_string()
+        };
+        (line("outcome"), line("solver failures"))
+    };
+    // Case 2: with one start per solve, MPC-DC declares three steps infeasible, brakes and is
+    // hit; restarting before each verdict finds a plan at every step.
+    let one = (
+        "outcome collision".to_string(),
+        "solver failures 3".to_string(),
+    );
+    assert_eq!(run(&[]), one);
+    assert_eq!(run(&["--multistart", "off"]), one);
+    let restarted = (
+        "outcome success".to_string(),
+        "solver failures 0".to_string(),
+    );
+    assert_eq!(run(&["--multistart", "infeasible"]), restarted);
+    assert_bad_input(&ours_case_0(&["--multistart", "sometimes"]), "sometimes");
+}
+
+#[test]
 fn run_writes_the_trajectory() {
     let dir = scratch("trajectory");
     let args = |p| {

@@ -146,7 +146,7 @@ fn multistart_allocation_count() {
             s.set_obstacle(k, i, &o).unwrap();
         }
     }
-    let mut run = |s: &mut OcpSolver<Di>| {
+    let run = |s: &mut OcpSolver<Di>| {
         s.reset_warm_start();
         let r = s.solve();
         assert_eq!(r.status, ocp_runtime::SolveStatus::Infeasible, "{r:?}");

@@ -201,7 +201,7 @@ pub fn build(
     kind: Kind,
     gamma: Option<f64>,
 ) -> Result<Box<dyn Controller>, RegistryError> {
-    build_tuned(robot, kind, gamma, &[], SqpMode::Full)
+    build_tuned(robot, kind, gamma, &[], settings())
 }
 
 /// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...).
@@ -210,13 +210,14 @@ pub fn build(
 /// `gamma`, `alpha`, `eta`) is an error, so a typo is never ignored; a safety parameter of
 /// another kind does not apply and is skipped, so one list serves a whole table.
 /// `gx`, `gy` and `dt` are written from each observation and cannot be overridden.
-/// `mode` chooses full SQP or one real-time iteration per step ([`settings_for`]).
+/// `settings` are the solver's ([`settings`], or [`settings_for`] one real-time iteration per
+/// step, possibly with other changes such as a multistart).
 pub fn build_tuned(
     robot: Robot,
     kind: Kind,
     gamma: Option<f64>,
     overrides: &[(String, f64)],
-    mode: SqpMode,
+    settings: SqpSettings,
 ) -> Result<Box<dyn Controller>, RegistryError> {
     use crate::double_integrator as di;
     use crate::unicycle as uni;
@@ -235,7 +236,6 @@ pub fn build_tuned(
         Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
         Robot::Unicycle => RobotMap::Unicycle,
     };
-    let settings = settings_for(mode);
     fn boxed<M: OcpModel + Send + 'static>(
         name: &str,
         map: RobotMap,

@@ -13,7 +13,9 @@ pub enum SolveStatus {
     /// The wall-time limit was reached before convergence.
     TimeLimit,
     /// The constraints cannot be satisfied: the iterates reached a point that locally minimises
-    /// the constraint violation while the violation exceeds the feasibility tolerance.
+    /// the constraint violation while the violation exceeds the feasibility tolerance (from
+    /// every start tried, see [`SqpSettings::multistart`](crate::SqpSettings::multistart));
+    /// the iterate left is the first start's.
     Infeasible,
     /// A non-finite value appeared during evaluation, or the QP solver or line search failed.
     NumericalError,

@@ -21,7 +21,7 @@
 use crate::model::{ModelLayout, OcpModel};
 use crate::nlp::Nlp;
 use crate::settings::SqpSettings;
-use crate::sqp::{ShapeError, SqpSolver};
+use crate::sqp::{inf_violation, ShapeError, SqpSolver};
 use crate::status::{InputError, SolveResult};
 use crate::transcription::{ModelError, OcpNlp};
 use thiserror::Error;
@@ -43,6 +43,10 @@ pub struct OcpSolver<M: OcpModel> {
     tmp: Vec<f64>,
     mu_lower: Vec<f64>,
     mu_upper: Vec<f64>,
+    /// Bound values and constraint values of [`roll_out_inputs`](Self::roll_out_inputs).
+    lo: Vec<f64>,
+    up: Vec<f64>,
+    c: Vec<f64>,
 }
 
 impl<M: OcpModel> OcpSolver<M> {
@@ -56,6 +60,9 @@ impl<M: OcpModel> OcpSolver<M> {
             tmp: vec![0.0; n.max(m)],
             mu_lower: vec![0.0; n],
             mu_upper: vec![0.0; n],
+            lo: vec![0.0; sh.lower_bounded.len()],
+            up: vec![0.0; sh.upper_bounded.len()],
+            c: vec![0.0; m],
             sqp,
         })
     }
@@ -202,6 +209,37 @@ impl<M: OcpModel> OcpSolver<M> {
         let z = &mut self.tmp[..self.sqp.shape().n];
         self.sqp.nlp_mut().rollout(z, Some(u));
         self.sqp.set_warm_start(z, None)
+    }
+
+    /// Replaces the states of the stored iterate by the rollout of the dynamics from the
+    /// initial state with the iterate's own inputs, unchanged, and its slacks by the smallest
+    /// values that satisfy the softened rows; multipliers are kept. Returns the largest
+    /// violation of the constraints and bounds at the result (infinite if it is not finite):
+    /// the dynamics now hold exactly, so what remains is the violation of the hard rows and of
+    /// the state bounds. A point with a violation within the feasibility tolerance is a
+    /// feasible plan even if the solve that produced the inputs did not converge. Allocates
+    /// nothing.
+    pub fn roll_out_inputs(&mut self) -> f64 {
+        let (lo, up, c) = (&mut self.lo, &mut self.up, &mut self.c);
+        let mut worst = 0.0f64;
+        self.sqp.with_nlp_and_primal(|nlp, z| {
+            nlp.roll_out_states(z);
+            nlp.constraints(z, c);
+            nlp.bounds(lo, up);
+            let sh = nlp.shape();
+            worst = inf_violation(c, sh.m_eq);
+            for (&i, &l) in sh.lower_bounded.iter().zip(lo.iter()) {
+                worst = worst.max(l - z[i]);
+            }
+            for (&i, &u) in sh.upper_bounded.iter().zip(up.iter()) {
+                worst = worst.max(z[i] - u);
+            }
+        });
+        if worst.is_nan() {
+            f64::INFINITY
+        } else {
+            worst
+        }
     }
 
     /// Evaluates the NLP at `z`: returns the objective and writes the constraints `c`

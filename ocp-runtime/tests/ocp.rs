@@ -484,3 +484,54 @@ fn restart_points_hold_one_input_at_each_bound() {
         }
     }
 }
+
+/// Rolling the iterate's own inputs out: from a start whose states ignore the dynamics (every
+/// state at `x_init`), the dynamics afterwards hold exactly, the inputs are unchanged, the soft
+/// rows are covered by their slacks, and the violation returned is the one evaluated
+/// independently.
+#[test]
+fn rolling_out_the_inputs_makes_the_dynamics_exact() {
+    let mut s = solver(Kind::Scmpc, SqpSettings::default());
+    let x0 = [0.0, 0.0, 0.9, 0.3];
+    scene(&mut s, Kind::Scmpc, x0);
+    let mut z = vec![0.0; s.num_variables()];
+    let u = |k: usize| [0.3, -0.2 + 0.05 * k as f64];
+    for k in 0..=N {
+        let o = s.nlp().state_offset(k);
+        z[o..o + 4].copy_from_slice(&x0);
+        if k < N {
+            let o = s.nlp().input_offset(k);
+            z[o..o + 2].copy_from_slice(&u(k));
+        }
+    }
+    s.set_warm_start(&z, None).unwrap();
+    let rows = |s: &mut OcpSolver<Di>| {
+        let z = s.primal().to_vec();
+        let mut c = vec![0.0; s.num_constraints()];
+        s.evaluate(&z, &mut c).unwrap();
+        let worst_dyn = c[..4 * (N + 1)].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let worst_row = c[4 * (N + 1)..].iter().fold(0.0f64, |a, &v| a.max(-v));
+        (worst_dyn, worst_row)
+    };
+    let (before, _) = rows(&mut s);
+    assert!(before > 0.1, "the start violates the dynamics by {before}");
+    let reported = s.roll_out_inputs();
+    let (after, inequalities) = rows(&mut s);
+    assert!(
+        after <= 1e-12,
+        "dynamics violated by {after} after the rollout"
+    );
+    // No state bounds here: what is left is the violation of the inequality rows (the speed
+    // limit; the soft CBF rows are met through their slacks).
+    assert_eq!(reported, inequalities.max(after));
+    let mut x = x0;
+    for k in 0..N {
+        assert_eq!(s.input(k), &u(k)[..], "input {k} changed");
+        x = step(&x, &u(k), 0.2);
+        for (a, b) in s.state(k + 1).iter().zip(&x) {
+            assert!((a - b).abs() < 1e-12, "stage {}", k + 1);
+        }
+    }
+    // Accelerating for two seconds from 0.95 m/s breaks the speed limit of 1 m/s.
+    assert!(reported > 0.1, "{reported}");
+}

@@ -58,6 +58,11 @@ impl RobotMap {
 pub type ParamValue = (&'static str, f64);
 
 /// An MPC controller over a compiled model `M`.
+///
+/// Each step: shift the warm start, load the observation, solve, and apply the first input of
+/// a [`usable`] solve, or of the rollout of a solve stopped by a limit when that rollout is
+/// feasible; otherwise brake and start the next solve cold. The unicycle also escapes plans to
+/// stay at rest (see `docs/controllers.md`).
 pub struct MpcController<M: OcpModel> {
     name: String,
     robot: RobotMap,
@@ -235,6 +240,19 @@ impl<M: OcpModel> MpcController<M> {
         )
     }
 
+    /// A solve stopped by the iteration or time limit before its iterate was feasible: the
+    /// iterate's own inputs, rolled out through the exact dynamics with slacks for the soft
+    /// rows ([`OcpSolver::roll_out_inputs`]), become the plan if that plan meets every
+    /// constraint to the feasibility tolerance. For a controller whose only hard rows are the
+    /// dynamics and the bounds this always holds; a hard CBF or D-GCBF row is checked at the
+    /// rolled-out states like any other.
+    fn usable_after_rollout(&mut self, r: &SolveResult) -> bool {
+        matches!(
+            r.status,
+            SolveStatus::MaxIterations | SolveStatus::TimeLimit
+        ) && self.solver.roll_out_inputs() <= self.solver.sqp().settings().tol_feasibility
+    }
+
     /// Whether the current plan keeps a unicycle at rest over the whole horizon.
     fn plans_rest(&self) -> bool {
         let horizon = self.solver.layout().horizon;
@@ -284,7 +302,9 @@ impl<M: OcpModel> MpcController<M> {
 /// A converged solve may. So may one stopped by the iteration or time limit at a point that
 /// satisfies every constraint to the feasibility tolerance: all hard safety constraints hold there
 /// exactly as at a converged point, only optimality is not yet certified (the usual real-time
-/// MPC practice). Anything else (infeasible, numerical failure, invalid input) brakes.
+/// MPC practice). Anything else (infeasible, numerical failure, invalid input) brakes, except
+/// that the controller first tries the rollout of a limit-stopped iterate's inputs (see
+/// `MpcController`).
 pub fn usable(status: SolveStatus, feasibility: f64, tol_feasibility: f64) -> bool {
     match status {
         SolveStatus::Solved => true,
@@ -310,7 +330,8 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         }
         let ok = self.load(obs) && {
             let r = self.solver.solve();
-            self.usable(&r) && (!self.plans_rest() || self.escape_rest(obs, &r))
+            (self.usable(&r) || self.usable_after_rollout(&r))
+                && (!self.plans_rest() || self.escape_rest(obs, &r))
         };
         let solve_time = Some(start.elapsed());
         if ok {

@@ -240,6 +240,11 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             &mut self.muu,
         )
     }
+    /// Calls `f` with the NLP and the primal iterate, both mutably (e.g. to replace part of the
+    /// iterate by an evaluation of the NLP).
+    pub fn with_nlp_and_primal<R>(&mut self, f: impl FnOnce(&mut P, &mut [f64]) -> R) -> R {
+        f(&mut self.nlp, &mut self.z)
+    }
     /// True when the next solve starts from the stored iterate.
     pub fn is_warm(&self) -> bool {
         self.warm

@@ -33,6 +33,12 @@ impl<M: OcpModel> OcpNlp<M> {
     /// [`rollout`](Self::rollout) with the inputs already in `z`'s input entries (its other
     /// entries are overwritten).
     fn rollout_inputs_of(&mut self, z: &mut [f64]) {
+        self.push_inputs_inside(z);
+        self.roll_out_states(z);
+    }
+
+    /// Moves every input of `z` strictly inside its bounds (see [`rollout`](Self::rollout)).
+    fn push_inputs_inside(&self, z: &mut [f64]) {
         let d = self.d;
         let p = &self.par.p;
         for b in self.lay.input_bounds {
@@ -55,6 +61,13 @@ impl<M: OcpModel> OcpNlp<M> {
                 z[k * d.nxu + d.nx + b.index] = if u.is_finite() { u } else { 0.0 };
             }
         }
+    }
+
+    /// Overwrites the states of `z` by the rollout of the dynamics from `x_init` with the
+    /// inputs of `z` as they are, and the slacks of the softened D-CBF rows by the smallest
+    /// values that satisfy them.
+    pub(crate) fn roll_out_states(&mut self, z: &mut [f64]) {
+        let d = self.d;
         z[..d.nx].copy_from_slice(&self.par.x_init);
         for k in 0..d.n {
             let (head, tail) = z.split_at_mut((k + 1) * d.nxu);

@@ -1,5 +1,6 @@
-//! The unicycle's rest escape (`problems::mpc`): a robot at rest facing away from its goal is
-//! a local minimum of the MPC problem, and the controller leaves it by turning.
+//! The unicycle controller's ways out of a stall or a brake (`problems::mpc`): the rest escape
+//! (a robot at rest facing away from its goal is a local minimum of the MPC problem, and the
+//! controller leaves it by turning), and the rollout of a plan stopped by the iteration limit.
 
 use ocp_runtime::OcpSolver;
 use problems::controller::{Action, Human, Observation, RobotState};
@@ -119,4 +120,60 @@ fn turn_toward_turns_at_the_limit_then_drives() {
     // No driving while the goal is more than 90 degrees off, full speed once aligned.
     assert_eq!(v[0], 0.0);
     assert!((v[9] - v_max).abs() < 1e-9, "{v:?}");
+}
+
+/// A solve stopped by the iteration limit before its iterate is feasible (one SQP iteration
+/// on the unicycle's nonlinear dynamics, the goal off to the left) is not applied as it is; its
+/// inputs, rolled out through the exact dynamics, are a feasible plan of the soft controller,
+/// and the robot follows it instead of braking.
+#[test]
+fn an_iteration_limited_plan_is_applied_after_its_rollout() {
+    let goal = [1.0, 3.0];
+    let st = ocp_runtime::SqpSettings {
+        max_iter: 1,
+        ..registry::settings()
+    };
+    // The premise, on the solver alone: one iteration ends infeasible.
+    let tuning = registry::tuning(Robot::Unicycle, Kind::ScmpcCbf, Some(0.1)).expect("tuning");
+    let mut s = OcpSolver::new(problems::unicycle::UniScmpcCbf, st).expect("solver");
+    let lay = s.layout();
+    let p: Vec<f64> = lay
+        .params
+        .iter()
+        .map(|n| match *n {
+            "gx" => goal[0],
+            "gy" => goal[1],
+            "dt" => DT,
+            _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
+        })
+        .collect();
+    s.set_params(&p).expect("params");
+    s.set_initial_state(&[0.0, 0.0, 0.0]).expect("state");
+    for k in 0..=lay.horizon {
+        for (i, h) in far_humans().iter().enumerate() {
+            s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
+                .expect("obstacle");
+        }
+    }
+    let r = s.solve();
+    assert_eq!(r.status, ocp_runtime::SolveStatus::MaxIterations);
+    assert!(r.kkt.feasibility > 1e-6, "{:?}", r.kkt);
+    // The controller, from the same state.
+    let mut c = registry::build_tuned(Robot::Unicycle, Kind::ScmpcCbf, Some(0.1), &[], st)
+        .expect("controller");
+    let humans = far_humans();
+    let mut robot = robot_facing_away();
+    robot.heading = 0.0;
+    let obs = Observation {
+        robot,
+        goal,
+        humans: &humans,
+        time_step: DT,
+    };
+    let d = c.act(&obs);
+    assert!(!d.solver_failed, "{d:?}");
+    match d.action {
+        Action::Unicycle { v, omega } => assert!(v > 0.0 && omega > 0.0, "{v} {omega}"),
+        a => panic!("unexpected action {a:?}"),
+    }
 }

@@ -60,8 +60,8 @@ pub type ParamValue = (&'static str, f64);
 /// An MPC controller over a compiled model `M`.
 ///
 /// Each step: shift the warm start, load the observation, solve, and apply the first input of
-/// a [`usable`] solve, or of the rollout of a solve stopped by a limit when that rollout is
-/// feasible; otherwise brake and start the next solve cold. The unicycle also escapes plans to
+/// a [`usable`] solve, or of the rollout of a solve stopped by a limit or a numerical failure
+/// when that rollout is feasible; otherwise brake and start the next solve cold. The unicycle also escapes plans to
 /// stay at rest (see `docs/controllers.md`).
 pub struct MpcController<M: OcpModel> {
     name: String,
@@ -240,8 +240,9 @@ impl<M: OcpModel> MpcController<M> {
         )
     }
 
-    /// A solve stopped by the iteration or time limit before its iterate was feasible: the
-    /// iterate's own inputs, rolled out through the exact dynamics with slacks for the soft
+    /// A solve stopped by the iteration or time limit or by a numerical failure (a line search
+    /// that found no decrease, a QP the QP solver could not solve) before its iterate was
+    /// feasible: the iterate's own inputs, rolled out through the exact dynamics with slacks for the soft
     /// rows ([`OcpSolver::roll_out_inputs`]), become the plan if that plan meets every
     /// constraint to the feasibility tolerance. For a controller whose only hard rows are the
     /// dynamics and the bounds this always holds; a hard CBF or D-GCBF row is checked at the
@@ -249,7 +250,7 @@ impl<M: OcpModel> MpcController<M> {
     fn usable_after_rollout(&mut self, r: &SolveResult) -> bool {
         matches!(
             r.status,
-            SolveStatus::MaxIterations | SolveStatus::TimeLimit
+            SolveStatus::MaxIterations | SolveStatus::TimeLimit | SolveStatus::NumericalError
         ) && self.solver.roll_out_inputs() <= self.solver.sqp().settings().tol_feasibility
     }
 
@@ -303,8 +304,8 @@ impl<M: OcpModel> MpcController<M> {
 /// satisfies every constraint to the feasibility tolerance: all hard safety constraints hold there
 /// exactly as at a converged point, only optimality is not yet certified (the usual real-time
 /// MPC practice). Anything else (infeasible, numerical failure, invalid input) brakes, except
-/// that the controller first tries the rollout of a limit-stopped iterate's inputs (see
-/// `MpcController`).
+/// that the controller first tries the rollout of the inputs of an iterate stopped by a limit
+/// or a numerical failure (see `MpcController`).
 pub fn usable(status: SolveStatus, feasibility: f64, tol_feasibility: f64) -> bool {
     match status {
         SolveStatus::Solved => true,

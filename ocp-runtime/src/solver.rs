@@ -43,10 +43,9 @@ pub struct OcpSolver<M: OcpModel> {
     tmp: Vec<f64>,
     mu_lower: Vec<f64>,
     mu_upper: Vec<f64>,
-    /// Bound values and constraint values of [`roll_out_inputs`](Self::roll_out_inputs).
+    /// Bound values of [`roll_out_inputs`](Self::roll_out_inputs).
     lo: Vec<f64>,
     up: Vec<f64>,
-    c: Vec<f64>,
 }
 
 impl<M: OcpModel> OcpSolver<M> {
@@ -62,7 +61,6 @@ impl<M: OcpModel> OcpSolver<M> {
             mu_upper: vec![0.0; n],
             lo: vec![0.0; sh.lower_bounded.len()],
             up: vec![0.0; sh.upper_bounded.len()],
-            c: vec![0.0; m],
             sqp,
         })
     }
@@ -220,7 +218,8 @@ impl<M: OcpModel> OcpSolver<M> {
     /// feasible plan even if the solve that produced the inputs did not converge. Allocates
     /// nothing.
     pub fn roll_out_inputs(&mut self) -> f64 {
-        let (lo, up, c) = (&mut self.lo, &mut self.up, &mut self.c);
+        let m = self.sqp.shape().m();
+        let (lo, up, c) = (&mut self.lo, &mut self.up, &mut self.tmp[..m]);
         let mut worst = 0.0f64;
         self.sqp.with_nlp_and_primal(|nlp, z| {
             nlp.roll_out_states(z);

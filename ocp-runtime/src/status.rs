@@ -162,6 +162,15 @@ impl SolveResult {
         }
     }
 
+    /// Adds the iteration counters of `other` (SQP, interior-point, elastic, SOC, restarts).
+    pub(crate) fn add_work(&mut self, other: &SolveResult) {
+        self.sqp_iterations += other.sqp_iterations;
+        self.qp_iterations += other.qp_iterations;
+        self.elastic_iterations += other.elastic_iterations;
+        self.soc_iterations += other.soc_iterations;
+        self.restarts += other.restarts;
+    }
+
     pub(crate) fn invalid(e: InputError) -> Self {
         SolveResult {
             input_error: Some(e),

@@ -61,8 +61,8 @@ pub type ParamValue = (&'static str, f64);
 ///
 /// Each step: shift the warm start, load the observation, solve, and apply the first input of
 /// a [`usable`] solve, or of the rollout of a solve stopped by a limit or a numerical failure
-/// when that rollout is feasible; otherwise brake and start the next solve cold. The unicycle also escapes plans to
-/// stay at rest (see `docs/controllers.md`).
+/// when that rollout is feasible; otherwise brake and start the next solve cold. The unicycle
+/// also escapes plans to stay at rest (see `docs/controllers.md`).
 pub struct MpcController<M: OcpModel> {
     name: String,
     robot: RobotMap,
@@ -242,9 +242,9 @@ impl<M: OcpModel> MpcController<M> {
 
     /// A solve stopped by the iteration or time limit or by a numerical failure (a line search
     /// that found no decrease, a QP the QP solver could not solve) before its iterate was
-    /// feasible: the iterate's own inputs, rolled out through the exact dynamics with slacks for the soft
-    /// rows ([`OcpSolver::roll_out_inputs`]), become the plan if that plan meets every
-    /// constraint to the feasibility tolerance. For a controller whose only hard rows are the
+    /// feasible: the iterate's own inputs, rolled out through the exact dynamics with slacks
+    /// for the soft rows ([`OcpSolver::roll_out_inputs`]), become the plan if that plan meets
+    /// every constraint to the feasibility tolerance. For a controller whose only hard rows are the
     /// dynamics and the bounds this always holds; a hard CBF or D-GCBF row is checked at the
     /// rolled-out states like any other.
     fn usable_after_rollout(&mut self, r: &SolveResult) -> bool {

@@ -2,7 +2,7 @@
 //! (a robot at rest facing away from its goal is a local minimum of the MPC problem, and the
 //! controller leaves it by turning), and the rollout of a plan stopped by the iteration limit.
 
-use ocp_runtime::OcpSolver;
+use ocp_runtime::{OcpModel, OcpSolver, SqpSettings};
 use problems::controller::{Action, Human, Observation, RobotState};
 use problems::mpc::turn_toward;
 use problems::registry::{self, Kind, Robot};
@@ -34,31 +34,45 @@ fn robot_facing_away() -> RobotState {
     }
 }
 
-#[test]
-fn rest_facing_away_is_a_local_minimum_of_the_problem() {
-    // The premise of the escape: the solver alone, from its cold start, plans to stay.
-    let tuning = registry::tuning(Robot::Unicycle, Kind::Ours, Some(0.1)).expect("tuning");
-    let mut s = OcpSolver::new(UniOurs, registry::settings()).expect("solver");
+/// The solver of `kind` (gamma 0.1, the tables' tuning) at `x0` with `goal` and the far humans
+/// at every stage, as the controller would load it.
+fn solver_among_far_humans<M: OcpModel>(
+    model: M,
+    kind: Kind,
+    settings: SqpSettings,
+    goal: [f64; 2],
+    x0: [f64; 3],
+) -> OcpSolver<M> {
+    let tuning = registry::tuning(Robot::Unicycle, kind, Some(0.1)).expect("tuning");
+    let mut s = OcpSolver::new(model, settings).expect("solver");
     let lay = s.layout();
     let p: Vec<f64> = lay
         .params
         .iter()
         .map(|n| match *n {
-            "gx" => GOAL[0],
-            "gy" => GOAL[1],
+            "gx" => goal[0],
+            "gy" => goal[1],
             "dt" => DT,
             _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
         })
         .collect();
     s.set_params(&p).expect("params");
-    s.set_initial_state(&[0.0, 0.0, std::f64::consts::PI])
-        .expect("state");
+    s.set_initial_state(&x0).expect("state");
     for k in 0..=lay.horizon {
         for (i, h) in far_humans().iter().enumerate() {
             s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
                 .expect("obstacle");
         }
     }
+    s
+}
+
+#[test]
+fn rest_facing_away_is_a_local_minimum_of_the_problem() {
+    // The premise of the escape: the solver alone, from its cold start, plans to stay.
+    let x0 = [0.0, 0.0, std::f64::consts::PI];
+    let mut s = solver_among_far_humans(UniOurs, Kind::Ours, registry::settings(), GOAL, x0);
+    let lay = s.layout();
     let r = s.solve();
     assert!(r.status.is_ok(), "{:?}", r.status);
     let vmax = (0..lay.horizon).map(|k| s.input(k)[0]).fold(0.0, f64::max);
@@ -129,32 +143,13 @@ fn turn_toward_turns_at_the_limit_then_drives() {
 #[test]
 fn an_iteration_limited_plan_is_applied_after_its_rollout() {
     let goal = [1.0, 3.0];
-    let st = ocp_runtime::SqpSettings {
+    let st = SqpSettings {
         max_iter: 1,
         ..registry::settings()
     };
     // The premise, on the solver alone: one iteration ends infeasible.
-    let tuning = registry::tuning(Robot::Unicycle, Kind::ScmpcCbf, Some(0.1)).expect("tuning");
-    let mut s = OcpSolver::new(problems::unicycle::UniScmpcCbf, st).expect("solver");
-    let lay = s.layout();
-    let p: Vec<f64> = lay
-        .params
-        .iter()
-        .map(|n| match *n {
-            "gx" => goal[0],
-            "gy" => goal[1],
-            "dt" => DT,
-            _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
-        })
-        .collect();
-    s.set_params(&p).expect("params");
-    s.set_initial_state(&[0.0, 0.0, 0.0]).expect("state");
-    for k in 0..=lay.horizon {
-        for (i, h) in far_humans().iter().enumerate() {
-            s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
-                .expect("obstacle");
-        }
-    }
+    let model = problems::unicycle::UniScmpcCbf;
+    let mut s = solver_among_far_humans(model, Kind::ScmpcCbf, st, goal, [0.0; 3]);
     let r = s.solve();
     assert_eq!(r.status, ocp_runtime::SolveStatus::MaxIterations);
     assert!(r.kkt.feasibility > 1e-6, "{:?}", r.kkt);

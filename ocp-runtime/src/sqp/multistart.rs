@@ -32,6 +32,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         self.keep_lam.copy_from_slice(&self.lam);
         self.keep_mul.copy_from_slice(&self.mul);
         self.keep_muu.copy_from_slice(&self.muu);
+        // The verdict with the work of every start so far.
         let mut total = verdict;
         let starts = self.nlp.restart_points() + usize::from(!from_guess);
         for s in 0..starts {
@@ -49,12 +50,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             self.mul.fill(0.0);
             self.muu.fill(0.0);
             self.warm = true;
-            let r = self.solve_inner(t0);
-            total.restarts += 1;
-            total.sqp_iterations += r.sqp_iterations;
-            total.qp_iterations += r.qp_iterations;
-            total.elastic_iterations += r.elastic_iterations;
-            total.soc_iterations += r.soc_iterations;
+            let mut r = self.solve_inner(t0);
+            r.restarts = 1;
             let better = match r.status {
                 SolveStatus::Solved => true,
                 SolveStatus::MaxIterations | SolveStatus::TimeLimit => {
@@ -64,15 +61,10 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 _ => false,
             };
             if better {
-                return SolveResult {
-                    restarts: total.restarts,
-                    sqp_iterations: total.sqp_iterations,
-                    qp_iterations: total.qp_iterations,
-                    elastic_iterations: total.elastic_iterations,
-                    soc_iterations: total.soc_iterations,
-                    ..r
-                };
+                r.add_work(&total);
+                return r;
             }
+            total.add_work(&r);
         }
         self.z.copy_from_slice(&self.keep_z);
         self.lam.copy_from_slice(&self.keep_lam);

@@ -2,12 +2,22 @@
 //! define (and fill) the Jacobian and Hessian patterns.
 
 use super::{OcpNlp, Scatter, Sink};
-use crate::model::{OcpModel, SafetyKind, SlackNorm, StageFn};
+use crate::model::{ModelLayout, OcpModel, SafetyKind, Scalar, SlackNorm, StageFn};
 use crate::nlp::{Nlp, NlpShape};
 
 /// Index of barrier value `(b, k, i)`.
 fn hidx(n: usize, mo: usize, b: usize, k: usize, i: usize) -> usize {
     (b * (n + 1) + k) * mo + i
+}
+
+/// `(input index, bound)` of every finite side of each input bound, lower side first.
+fn input_bound_sides(lay: &ModelLayout) -> impl Iterator<Item = (usize, Scalar)> + '_ {
+    lay.input_bounds.iter().flat_map(|b| {
+        [b.lower, b.upper]
+            .into_iter()
+            .flatten()
+            .map(move |v| (b.index, v))
+    })
 }
 
 impl<M: OcpModel> OcpNlp<M> {
@@ -514,10 +524,7 @@ impl<M: OcpModel> Nlp for OcpNlp<M> {
 
     /// One per finite side of each input bound.
     fn restart_points(&self) -> usize {
-        let sides = |b: &crate::model::Bound| {
-            usize::from(b.lower.is_some()) + usize::from(b.upper.is_some())
-        };
-        self.lay.input_bounds.iter().map(sides).sum()
+        input_bound_sides(self.lay).count()
     }
 
     /// The rollout with every input zero except one held at one of its bounds over the
@@ -526,13 +533,7 @@ impl<M: OcpModel> Nlp for OcpNlp<M> {
     fn restart_point(&mut self, index: usize, z: &mut [f64]) {
         let d = self.d;
         z.fill(0.0);
-        let sides = self.lay.input_bounds.iter().flat_map(|b| {
-            [b.lower, b.upper]
-                .into_iter()
-                .flatten()
-                .map(move |v| (b.index, v))
-        });
-        if let Some((j, v)) = sides.into_iter().nth(index) {
+        if let Some((j, v)) = input_bound_sides(self.lay).nth(index) {
             let v = v.value(&self.par.p);
             for k in 0..d.n {
                 z[k * d.nxu + d.nx + j] = if v.is_finite() { v } else { 0.0 };

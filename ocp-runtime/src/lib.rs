@@ -10,6 +10,7 @@
 //! - [`solver`]: the user-facing [`OcpSolver`].
 #![warn(missing_docs)]
 
+pub mod active_set;
 pub mod clarabel_qp;
 pub mod convexify;
 pub mod model;

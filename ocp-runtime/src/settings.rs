@@ -141,6 +141,13 @@ pub struct SqpSettings {
     /// Fraction of the distance to the cone boundary that one interior-point step may cover
     /// (Clarabel's `max_step_fraction`).
     pub qp_max_step_fraction: f64,
+    /// Answer each normal QP first from a guessed active set ([`crate::active_set`]): the
+    /// rows with a positive multiplier at the current iterate (for the second-order
+    /// correction: in the QP just solved), held as equalities in one linear solve, with up to
+    /// this many corrections of the set (violated rows join, rows with a negative multiplier
+    /// leave). Only a solution that satisfies the QP's KKT conditions to `qp_tol` is taken;
+    /// otherwise the QP goes to Clarabel. `None`: every QP goes to Clarabel.
+    pub qp_active_set_guess: Option<usize>,
 }
 
 impl Default for SqpSettings {
@@ -172,6 +179,7 @@ impl Default for SqpSettings {
             qp_equilibrate: true,
             qp_iterative_refinement: false,
             qp_max_step_fraction: 0.99,
+            qp_active_set_guess: Some(3),
         }
     }
 }
@@ -308,6 +316,8 @@ impl SqpSettingsBuilder {
         qp_iterative_refinement: bool,
         /// See [`SqpSettings::qp_max_step_fraction`].
         qp_max_step_fraction: f64,
+        /// See [`SqpSettings::qp_active_set_guess`].
+        qp_active_set_guess: Option<usize>,
     }
 
     /// See [`SqpSettings::max_time`].

@@ -129,6 +129,9 @@ pub struct SolveResult {
     pub sqp_iterations: usize,
     /// Interior-point iterations summed over all QPs.
     pub qp_iterations: usize,
+    /// QPs answered from a guessed active set without the interior-point solver
+    /// ([`SqpSettings::qp_active_set_guess`](crate::SqpSettings::qp_active_set_guess)).
+    pub guessed_qps: usize,
     /// Number of SQP iterations that needed the elastic (l1-relaxed) QP.
     pub elastic_iterations: usize,
     /// Number of second-order-correction QPs (not counted in `sqp_iterations`).
@@ -153,6 +156,7 @@ impl SolveResult {
             input_error: None,
             sqp_iterations: 0,
             qp_iterations: 0,
+            guessed_qps: 0,
             elastic_iterations: 0,
             soc_iterations: 0,
             restarts: 0,
@@ -166,6 +170,7 @@ impl SolveResult {
     pub(crate) fn add_work(&mut self, other: &SolveResult) {
         self.sqp_iterations += other.sqp_iterations;
         self.qp_iterations += other.qp_iterations;
+        self.guessed_qps += other.guessed_qps;
         self.elastic_iterations += other.elastic_iterations;
         self.soc_iterations += other.soc_iterations;
         self.restarts += other.restarts;

@@ -94,8 +94,9 @@ fn evaluation_and_assembly_do_not_allocate() {
 
 /// Whole solves after the first two. Clarabel 0.11 allocates exactly once per `solve()`: its
 /// internal timer tree (`InnerTimer::reset` clears a `HashMap` of sub-timers, dropping the
-/// nested maps that the next `start` re-creates). Everything else is allocation-free, so the
-/// count must equal the number of QPs.
+/// nested maps that the next `start` re-creates). Everything else is allocation-free, the QPs
+/// answered from a guessed active set included, so the count must equal the number of QPs
+/// that went to Clarabel.
 #[test]
 fn repeated_solves_allocation_count() {
     let mut s = OcpSolver::new(Di(Kind::Ours), SqpSettings::default()).unwrap();
@@ -110,20 +111,31 @@ fn repeated_solves_allocation_count() {
         assert!(r.status.is_ok(), "{r:?}");
         *x = step(x, s.input(0), 0.2);
         s.shift_warm_start();
-        r.sqp_iterations + r.elastic_iterations + r.soc_iterations
+        let qps = r.sqp_iterations + r.elastic_iterations + r.soc_iterations;
+        (qps, r.guessed_qps)
     };
     // Warm-up: the QP solver is created at the first QP.
     for t in 0..2 {
         run(&mut s, t, &mut x);
     }
-    let mut qps = 0;
+    let (mut qps, mut guessed) = (0, 0);
     let (_, count) = counted(|| {
         for t in 2..12 {
-            qps += run(&mut s, t, &mut x);
+            let (q, g) = run(&mut s, t, &mut x);
+            qps += q;
+            guessed += g;
         }
     });
-    println!("allocations over 10 solves ({qps} QPs): {count}");
-    assert_eq!(count, qps, "{count} allocations over {qps} QPs");
+    println!("allocations over 10 solves ({qps} QPs, {guessed} guessed): {count}");
+    assert!(
+        guessed > 0,
+        "no QP was answered from its guessed active set"
+    );
+    assert_eq!(
+        count,
+        qps - guessed,
+        "{count} allocations over {qps} QPs, {guessed} guessed"
+    );
 }
 
 /// An infeasible hard CBF (a human right ahead of a robot moving at 1 m/s), solved cold each
@@ -151,17 +163,24 @@ fn multistart_allocation_count() {
         let r = s.solve();
         assert_eq!(r.status, ocp_runtime::SolveStatus::Infeasible, "{r:?}");
         assert_eq!(r.restarts, 4);
-        r.sqp_iterations + r.elastic_iterations + r.soc_iterations
+        let qps = r.sqp_iterations + r.elastic_iterations + r.soc_iterations;
+        (qps, r.guessed_qps)
     };
     for _ in 0..2 {
         run(&mut s);
     }
-    let mut qps = 0;
+    let (mut qps, mut guessed) = (0, 0);
     let (_, count) = counted(|| {
         for _ in 0..3 {
-            qps += run(&mut s);
+            let (q, g) = run(&mut s);
+            qps += q;
+            guessed += g;
         }
     });
-    println!("allocations over 3 infeasible solves ({qps} QPs): {count}");
-    assert_eq!(count, qps, "{count} allocations over {qps} QPs");
+    println!("allocations over 3 infeasible solves ({qps} QPs, {guessed} guessed): {count}");
+    assert_eq!(
+        count,
+        qps - guessed,
+        "{count} allocations over {qps} QPs, {guessed} guessed"
+    );
 }

@@ -162,17 +162,18 @@ fn only_the_failure_mode_restarts_at_the_iteration_limit() {
     assert_eq!(again.status, SolveStatus::MaxIterations, "{again:?}");
     assert_eq!((again.restarts, again.sqp_iterations), (1, 2));
     assert_eq!(x_again, x_once);
-    // Five iterations do not end the first start; from 2.2 they solve.
+    // Two iterations do not end the first start (its verdict takes three); from a start at
+    // the solution one iteration certifies it.
     let st = |m| SqpSettings {
-        max_iter: 5,
+        max_iter: 2,
         ..settings(m)
     };
-    let near = || Cubic::new(-1.5, &[2.2], 0.0);
+    let near = || Cubic::new(-1.5, &[root()], 0.0);
     let mut s = SqpSolver::<_>::new(near(), st(Multistart::Infeasible)).unwrap();
     assert_eq!(s.solve().status, SolveStatus::MaxIterations);
     let mut s = SqpSolver::<_>::new(near(), st(Multistart::Failure)).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
-    assert_eq!((r.restarts, r.sqp_iterations), (1, 9));
+    assert_eq!((r.restarts, r.sqp_iterations), (1, 3), "{r:?}");
     assert!((s.primal()[0] - root()).abs() < 1e-7);
 }

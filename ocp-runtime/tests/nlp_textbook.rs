@@ -502,11 +502,12 @@ fn double_well() -> Dense {
 }
 
 /// Solves `nlp` with `reg` as the step regularisation; returns the result, the solution and
-/// the recorded QP Hessian diagonals.
+/// the recorded QP Hessian diagonals (every QP goes to the backend: no active-set guess).
 fn solve_recorded(nlp: Dense, reg: f64) -> (ocp_runtime::SolveResult, Vec<f64>, Vec<Vec<f64>>) {
     DIAGONALS.with(|d| d.borrow_mut().clear());
     let st = SqpSettings {
         step_regularization: reg,
+        qp_active_set_guess: None,
         ..settings()
     };
     let mut s = SqpSolver::<Dense, Recording>::new(nlp, st).expect("solver");

@@ -535,3 +535,52 @@ fn rolling_out_the_inputs_makes_the_dynamics_exact() {
     // Accelerating for two seconds from 0.95 m/s breaks the speed limit of 1 m/s.
     assert!(reported > 0.1, "{reported}");
 }
+
+/// The QPs answered from a guessed active set are the QPs Clarabel answers: along a closed
+/// loop (warm starts shifted, each step's state from the solver without the guess), the
+/// solver with the guess ends every solve the same way, with the same first input to the
+/// tolerances, and most of its QPs never reach Clarabel.
+#[test]
+fn guessed_active_sets_give_the_interior_point_solutions() {
+    for kind in [Kind::Ours, Kind::Dcbf] {
+        let plain = SqpSettings {
+            qp_active_set_guess: None,
+            ..SqpSettings::default()
+        };
+        let mut a = solver(kind, plain);
+        let mut b = solver(kind, SqpSettings::default());
+        let p = Di(kind).params([6.0, 0.0], 0.1);
+        a.set_params(&p).unwrap();
+        b.set_params(&p).unwrap();
+        let people = crowd();
+        let mut x = [0.0; 4];
+        let (mut qps, mut guessed, mut ipm) = (0, 0, [0, 0]);
+        for t in 0..25 {
+            for s in [&mut a, &mut b] {
+                s.set_initial_state(&x).unwrap();
+                set_crowd(s, &people, t as f64 * 0.2, 0.2);
+            }
+            let (ra, rb) = (a.solve(), b.solve());
+            assert_eq!(ra.status, rb.status, "{kind:?} step {t}: {ra:?} / {rb:?}");
+            if ra.status.is_ok() {
+                for (ua, ub) in a.input(0).iter().zip(b.input(0)) {
+                    assert!((ua - ub).abs() < 1e-5, "{kind:?} step {t}: u0 {ua} / {ub}");
+                }
+            }
+            qps += rb.sqp_iterations + rb.soc_iterations;
+            guessed += rb.guessed_qps;
+            ipm[0] += ra.qp_iterations;
+            ipm[1] += rb.qp_iterations;
+            x = step(&x, a.input(0), 0.2);
+            for s in [&mut a, &mut b] {
+                s.shift_warm_start();
+            }
+        }
+        println!("{kind:?}: {guessed} of {qps} QPs guessed; IPM iterations {ipm:?}");
+        assert!(
+            2 * guessed > qps,
+            "{kind:?}: only {guessed} of {qps} QPs guessed"
+        );
+        assert!(ipm[1] < ipm[0], "{kind:?}: IPM iterations {ipm:?}");
+    }
+}

@@ -89,6 +89,7 @@ struct Stats {
     qp: usize,
     soc: usize,
     elastic: usize,
+    guessed: usize,
     statuses: BTreeMap<String, usize>,
     min_clearance: f64,
     reached: usize,
@@ -173,6 +174,7 @@ fn run(
             st.qp += r.qp_iterations;
             st.soc += r.soc_iterations;
             st.elastic += r.elastic_iterations;
+            st.guessed += r.guessed_qps;
             *st.statuses.entry(format!("{:?}", r.status)).or_insert(0) += 1;
             let h = st.hist.entry((warm, r.sqp_iterations)).or_insert([0; 4]);
             h[0] += 1;
@@ -246,6 +248,20 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
         (
             "registry::settings() rti",
             registry::settings_for(ocp_runtime::SqpMode::Rti),
+        ),
+        (
+            "registry::settings() no guess",
+            SqpSettings {
+                qp_active_set_guess: None,
+                ..registry::settings()
+            },
+        ),
+        (
+            "registry::settings() rti no guess",
+            SqpSettings {
+                qp_active_set_guess: None,
+                ..registry::settings_for(ocp_runtime::SqpMode::Rti)
+            },
         ),
         (
             "registry::settings() step 0.99",
@@ -335,15 +351,15 @@ fn main() {
          {repeats} repetitions"
     );
     println!(
-        "| variant | solves | median raw | p99 raw | median min | p99 min | max min | SQP it. | IPM it. | SOC | elastic | statuses | reached | min clearance |"
+        "| variant | solves | median raw | p99 raw | median min | p99 min | max min | SQP it. | IPM it. | guessed QPs | SOC | elastic | statuses | reached | min clearance |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for ((name, _), (r, b)) in vars.iter().zip(last.iter_mut().zip(best.iter_mut())) {
         r.times.sort();
         b.sort();
         let n = r.times.len() as f64;
         println!(
-            "| {name} | {} | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.2} | {:.1} | {} | {} | {:?} | {} | {:.3} m |",
+            "| {name} | {} | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.2} | {:.1} | {:.2} | {} | {} | {:?} | {} | {:.3} m |",
             r.times.len(),
             pct(&r.times, 0.5),
             pct(&r.times, 0.99),
@@ -352,6 +368,7 @@ fn main() {
             pct(b, 1.0),
             r.sqp as f64 / n,
             r.qp as f64 / n,
+            r.guessed as f64 / n,
             r.soc,
             r.elastic,
             r.statuses,

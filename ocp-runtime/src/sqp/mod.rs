@@ -46,6 +46,7 @@
 //! Iterates stay inside the variable bounds (the start is projected onto them and every step
 //! is a convex combination), so bounds never enter the merit function.
 
+use crate::active_set::ActiveSetQp;
 use crate::clarabel_qp::ClarabelQp;
 use crate::convexify::Convexifier;
 use crate::nlp::{Nlp, NlpShape};
@@ -92,6 +93,10 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     qp_el: B,
     /// The normal QP at a tighter tolerance (see `tight_step`).
     qp_tight: B,
+    /// The normal QP from a guessed active set (see `solve_normal_qp`).
+    guess: Option<ActiveSetQp>,
+    /// The guessed conic dual, `[lambda; mu_l; mu_u]`.
+    yg: Vec<f64>,
     z: Vec<f64>,
     zt: Vec<f64>,
     g: Vec<f64>,
@@ -138,6 +143,10 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                     ..settings
                 },
             ),
+            guess: settings
+                .qp_active_set_guess
+                .and_then(|k| ActiveSetQp::new(&s, k)),
+            yg: vec![0.0; m + nl + nu],
             qp: B::create(s, &settings),
             qp_el: B::create(s_el, &settings),
             conv,
@@ -356,15 +365,15 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             // QP, elastic if needed.
             self.asm
                 .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
-            let status = self.qp.solve(&self.pv, &self.g, &self.asm.a, &self.asm.b);
-            res.qp_iterations += self.qp.iterations();
+            let (m_all, ml) = (self.yg.len(), self.lam.len());
+            self.yg[..ml].copy_from_slice(&self.lam);
+            self.yg[ml..ml + nl].copy_from_slice(&self.mul);
+            self.yg[ml + nl..m_all].copy_from_slice(&self.muu);
+            let status = self.solve_normal_qp(false, &mut res);
             res.sqp_iterations += 1;
             let mut theta_lin = 0.0;
             let elastic = status != QpStatus::Solved;
-            if !elastic {
-                self.d.copy_from_slice(self.qp.primal());
-                self.lq.copy_from_slice(self.qp.dual());
-            } else {
+            if elastic {
                 // The violation is minimised with the coupled Hessian: the elastic steps leave
                 // the bounds more often than they keep them.
                 if decoupled || reg > 0.0 {
@@ -516,6 +525,48 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
             res.objective = self.f;
         }
+    }
+
+    /// Solves the normal QP at the current data, first from the active set guessed by `yg`
+    /// if the settings ask for it, then with the QP backend. The step goes to `d` and the
+    /// conic dual to `lq`; for the second-order correction (`soc`: right-hand side `bs`) the
+    /// corrected point `z + d_soc` goes to `zt` instead and `lq` is kept.
+    pub(super) fn solve_normal_qp(&mut self, soc: bool, res: &mut SolveResult) -> QpStatus {
+        let b = if soc { &self.bs } else { &self.asm.b };
+        let guessed = match self.guess.as_mut() {
+            Some(g) => g.solve(
+                &self.pv,
+                &self.g,
+                &self.asm.a,
+                b,
+                &self.yg,
+                self.settings.qp_tol,
+            ),
+            None => false,
+        };
+        let (x, y) = match &self.guess {
+            Some(g) if guessed => {
+                res.guessed_qps += 1;
+                (g.primal(), g.dual())
+            }
+            _ => {
+                let status = self.qp.solve(&self.pv, &self.g, &self.asm.a, b);
+                res.qp_iterations += self.qp.iterations();
+                if status != QpStatus::Solved {
+                    return status;
+                }
+                (self.qp.primal(), self.qp.dual())
+            }
+        };
+        if soc {
+            for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(x) {
+                *t = z + d;
+            }
+        } else {
+            self.d.copy_from_slice(x);
+            self.lq.copy_from_slice(y);
+        }
+        QpStatus::Solved
     }
 
     /// Objective, gradient, constraints and Jacobian at `z`; false if anything is not finite.

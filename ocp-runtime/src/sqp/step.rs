@@ -88,15 +88,9 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         for ((&r, &c), &v) in jp.rows.iter().zip(&jp.cols).zip(&self.jac) {
             self.bs[r] -= v * self.d[c];
         }
-        let status = self.qp.solve(&self.pv, &self.g, &self.asm.a, &self.bs);
-        res.qp_iterations += self.qp.iterations();
+        self.yg.copy_from_slice(&self.lq);
+        let status = self.solve_normal_qp(true, res);
         res.soc_iterations += 1;
-        if status != QpStatus::Solved {
-            return false;
-        }
-        for ((t, z), d) in self.zt.iter_mut().zip(&self.z).zip(self.qp.primal()) {
-            *t = z + d;
-        }
-        true
+        status == QpStatus::Solved
     }
 }

@@ -257,6 +257,27 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
             },
         ),
         (
+            "registry::settings() guess 1",
+            SqpSettings {
+                qp_active_set_guess: Some(1),
+                ..registry::settings()
+            },
+        ),
+        (
+            "registry::settings() guess 6",
+            SqpSettings {
+                qp_active_set_guess: Some(6),
+                ..registry::settings()
+            },
+        ),
+        (
+            "registry::settings() guess 12",
+            SqpSettings {
+                qp_active_set_guess: Some(12),
+                ..registry::settings()
+            },
+        ),
+        (
             "registry::settings() rti no guess",
             SqpSettings {
                 qp_active_set_guess: None,

@@ -173,8 +173,8 @@ def section(args, ours, ipopt, groups):
         f"- Ours: closed-loop `SqpSettings` (`registry::settings()`: {our_tolerances(ours)}); RTI is "
         f"the same with `SqpMode::Rti` (one QP, full step) from the same start. Wall time of "
         f"`OcpSolver::solve()` (`Instant`), median over {ours['repeat']} replays of each instance "
-        f"(repetitions in the outer loop). The replay restores the primal point and the "
-        f"constraint multipliers but starts the bound multipliers at zero; it reproduces the "
+        f"(repetitions in the outer loop). The replay restores the primal point and every "
+        f"multiplier (QPs answered from a guessed active set included); it reproduces the "
         f"closed-loop status and u0 (to 1e-9) on {replay_same} of {len(rows)} instances.",
         f"- Source: {args.revision}.",
         f"- IPOPT 3.14 through CasADi 3.8.2 `nlpsol` (MUMPS, SX functions evaluated by CasADi's "

@@ -193,6 +193,15 @@ impl<M: OcpModel> OcpSolver<M> {
     pub fn set_warm_start(&mut self, z: &[f64], lambda: Option<&[f64]>) -> Result<(), InputError> {
         self.sqp.set_warm_start(z, lambda)
     }
+    /// Replaces the bound multipliers of the warm start (see
+    /// [`SqpSolver::set_bound_multipliers`]).
+    pub fn set_bound_multipliers(
+        &mut self,
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<(), InputError> {
+        self.sqp.set_bound_multipliers(lower, upper)
+    }
 
     /// Replaces the warm start by a rollout of the dynamics from the initial state with the
     /// inputs `u` (`N x nu`, stage-major), each moved strictly inside its bounds as in a cold

@@ -16,10 +16,11 @@
 //!    sign convention: `lam_g = -lambda`, `lam_x = mu_upper - mu_lower`) and our timings, and
 //!    prints a summary.
 //!
-//! The replay restores the primal point and the constraint multipliers of the closed loop; the
-//! bound multipliers start at zero (the solver has no setter for them; they only enter the
-//! convergence test before the first QP and the blend of a shortened first step). The summary
-//! reports how often the replay reproduces the closed-loop status and first input.
+//! The replay restores the primal point and every multiplier of the closed loop (the bound
+//! multipliers from `mu_upper - mu_lower`, exact since at most one of the two is non-zero;
+//! they enter the convergence test before the first QP, the active set guessed for it and the
+//! blend of a shortened first step). The summary reports how often the replay reproduces the
+//! closed-loop status and first input.
 
 use clap::Parser;
 use crowdnav::env::{Env, EnvConfig};
@@ -309,10 +310,21 @@ fn replay_one<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance, t: &mut Timing
     if inst.cold {
         s.reset_warm_start();
     } else {
-        // The first call zeroes every multiplier, the second restores the constraint ones.
-        s.set_warm_start(&inst.z, None).expect("warm start");
         s.set_warm_start(&inst.z, Some(&inst.lam))
             .expect("warm start");
+        let sh = s.sqp().shape();
+        let lower: Vec<f64> = sh
+            .lower_bounded
+            .iter()
+            .map(|&i| (-inst.lam_x[i]).max(0.0))
+            .collect();
+        let upper: Vec<f64> = sh
+            .upper_bounded
+            .iter()
+            .map(|&i| inst.lam_x[i].max(0.0))
+            .collect();
+        s.set_bound_multipliers(&lower, &upper)
+            .expect("bound multipliers");
     }
     let t0 = Instant::now();
     let r = s.solve();

@@ -235,6 +235,21 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         Ok(())
     }
 
+    /// Replaces the multipliers of the lower and upper bounds (in the order of
+    /// `shape().lower_bounded` and `shape().upper_bounded`) of the warm start, e.g. to replay
+    /// a recorded iterate whole; [`set_warm_start`](Self::set_warm_start) keeps them.
+    pub fn set_bound_multipliers(
+        &mut self,
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<(), InputError> {
+        InputError::check("lower bound multipliers", lower, self.mul.len())?;
+        InputError::check("upper bound multipliers", upper, self.muu.len())?;
+        self.mul.copy_from_slice(lower);
+        self.muu.copy_from_slice(upper);
+        Ok(())
+    }
+
     /// Calls `f` with the NLP and, mutably, the primal iterate and all multipliers
     /// (constraints, lower bounds, upper bounds), e.g. to shift them.
     pub fn with_iterate<R>(

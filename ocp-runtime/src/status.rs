@@ -103,7 +103,11 @@ pub struct KktResiduals {
     pub stationarity: f64,
     /// Largest violation of an equality, an inequality or a bound.
     pub feasibility: f64,
-    /// Largest `|lambda_i * c_i|` over inequalities and bounds.
+    /// Largest `|lambda_i * c_i|` (and negative multiplier) over inequalities and bounds,
+    /// divided by the same `s`: scaling the objective by `1 / s` scales every multiplier
+    /// alike. Unscaled, a multiplier at an exact-penalty weight of 5000 would ask for
+    /// constraint values below 2e-9 at a tolerance of 1e-5, which rounding in the QP's
+    /// solution can miss for many iterations.
     pub complementarity: f64,
 }
 

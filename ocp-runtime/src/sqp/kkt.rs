@@ -49,7 +49,7 @@ pub fn kkt_residuals(
     KktResiduals {
         stationarity: fix(rmax / scale),
         feasibility: fix(feas),
-        complementarity: fix(comp),
+        complementarity: fix(comp / scale),
     }
 }
 

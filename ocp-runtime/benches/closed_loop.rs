@@ -2,7 +2,10 @@
 //! velocity, defaults of docs/controllers.md, alpha = 100, gamma = 0.1, eta = 0.3).
 //!
 //! `cargo bench -p ocp-runtime --bench closed_loop` prints median / p99 solve time and the mean
-//! SQP iterations over all steps of several deterministic episodes.
+//! SQP iterations over all steps of several deterministic episodes. Default `SqpSettings`,
+//! changed by the environment: `TOL`, `QP_TOL`, `MIN_EIG` (values), `NO_EQUIL`, `NO_SOC`,
+//! `REFINE`, `NO_GUESS` (no active-set guess), `SINGLE_START` (`Multistart::Off`), `REPEATS`;
+//! `--mirror` for eigenvalue mirroring.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -63,6 +66,12 @@ fn main() {
     }
     if env("REFINE").is_some() {
         b = b.qp_iterative_refinement(true);
+    }
+    if env("NO_GUESS").is_some() {
+        b = b.qp_active_set_guess(None);
+    }
+    if env("SINGLE_START").is_some() {
+        b = b.multistart(ocp_runtime::Multistart::Off);
     }
     let settings = b.build().expect("settings");
     let repeats: usize = env("REPEATS").and_then(|v| v.parse().ok()).unwrap_or(5);

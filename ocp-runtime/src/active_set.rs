@@ -191,8 +191,10 @@ impl ActiveSetQp {
             if !self.stationary_and_on_working_set(p, q, a, b, tol_d, tol_p) {
                 return false;
             }
-            // Primal feasibility off the working set, dual feasibility on it.
-            let ytol = tol * self.y.iter().fold(1.0f64, |acc, v| acc.max(v.abs()));
+            // Primal feasibility off the working set, dual feasibility on it. Multipliers are
+            // in the units of the gradient, and a negative one clipped to zero below moves the
+            // stationarity residual by at most its size times its row.
+            let ytol = tol_d;
             let mut changed = false;
             self.slacks(a, b);
             for i in self.n_zero..self.m {

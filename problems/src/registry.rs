@@ -98,12 +98,16 @@ pub fn base_tuning(robot: Robot) -> Vec<ParamValue> {
         ("r_robot", ROBOT_RADIUS + SAMPLING_MARGIN),
     ];
     match robot {
-        Robot::DoubleIntegrator => t.extend([("v_max", 1.0), ("a_max", 1.0)]),
-        Robot::Unicycle => t.extend([("v_min", 0.0), ("v_max", 1.0), ("w_max", 2.0)]),
+        Robot::DoubleIntegrator => t.extend([("v_max", SPEED_LIMIT), ("a_max", 1.0)]),
+        Robot::Unicycle => t.extend([("v_min", 0.0), ("v_max", SPEED_LIMIT), ("w_max", 2.0)]),
     }
     t
 }
 
+/// The MPC robot's speed bound (m/s), below CrowdNav's preferred speed of 1 m/s: chosen on
+/// 300 training cases, where it gave both robots their best success at gamma 0.08 and a
+/// navigation time within 0.6 s of the paper's (`docs/controllers.md`).
+pub const SPEED_LIMIT: f64 = 0.8;
 /// Safety margin of MPC-DC (paper: epsilon = 0.2).
 pub const DC_MARGIN: f64 = 0.2;
 /// The robot's radius in CrowdNav (m).

@@ -156,8 +156,8 @@ impl ActiveSetQp {
     }
 
     /// Tries to solve `min 1/2 d'Pd + q'd  s.t.  A d + s = b, s in K` (the structure's cones)
-    /// with the rows whose entry of `guess` (a previous conic dual) is positive as the first
-    /// working set. True if a solution satisfying the KKT conditions to `tol` (relative to the
+    /// with the equality rows and the rows whose entry of `guess` (a previous conic dual)
+    /// exceeds a millionth of the largest (at least of 1) as the first working set. True if a solution satisfying the KKT conditions to `tol` (relative to the
     /// data) was found; it is then in [`primal`](Self::primal) and [`dual`](Self::dual).
     pub fn solve(
         &mut self,

@@ -176,19 +176,23 @@ impl ActiveSetQp {
         {
             return false;
         }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !(finite(p) && finite(q) && finite(a) && finite(b) && finite(guess)) {
+            return false;
+        }
         let ymax = guess.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
         let threshold = ACTIVE_FRACTION * ymax.max(1.0);
         for (i, w) in self.working.iter_mut().enumerate() {
             *w = i < self.n_zero || guess[i] > threshold;
         }
-        let qmax = q.iter().fold(1.0f64, |acc, v| acc.max(v.abs()));
-        let bmax = b.iter().fold(1.0f64, |acc, v| acc.max(v.abs()));
-        let (tol_d, tol_p) = (tol * qmax, tol * bmax);
-        for _ in 0..=self.max_changes {
+        // Stationarity in the units of the gradient; each row's feasibility relative to its
+        // own right-hand side, so that one far bound does not loosen the test of the others.
+        let tol_d = tol * q.iter().fold(1.0f64, |acc, v| acc.max(v.abs()));
+        for _ in 0..=self.max_changes.min(self.m) {
             if !self.solve_working(p, q, a, b) {
                 return false;
             }
-            if !self.stationary_and_on_working_set(p, q, a, b, tol_d, tol_p) {
+            if !self.stationary_and_on_working_set(p, q, a, b, tol, tol_d) {
                 return false;
             }
             // Primal feasibility off the working set, dual feasibility on it. Multipliers are
@@ -201,16 +205,17 @@ impl ActiveSetQp {
                 if self.working[i] && self.y[i] < -ytol {
                     self.working[i] = false;
                     changed = true;
-                } else if !self.working[i] && self.slack[i] < -tol_p {
+                } else if !self.working[i] && self.slack[i] < -tol * (1.0 + b[i].abs()) {
                     self.working[i] = true;
                     changed = true;
                 }
             }
             if !changed {
+                // Clipping the slightly negative multipliers moves stationarity: check again.
                 for v in &mut self.y[self.n_zero..] {
                     *v = v.max(0.0);
                 }
-                return true;
+                return self.stationary_and_on_working_set(p, q, a, b, tol, tol_d);
             }
         }
         false
@@ -292,20 +297,24 @@ impl ActiveSetQp {
         }
     }
 
-    /// Whether `(x, y)` is stationary and holds the working rows as equalities, to tolerance.
+    /// Whether `(x, y)` is stationary (to `tol_d`) and holds each working row as an equality
+    /// (to `tol` relative to its right-hand side).
     fn stationary_and_on_working_set(
         &mut self,
         p: &[f64],
         q: &[f64],
         a: &[f64],
         b: &[f64],
+        tol: f64,
         tol_d: f64,
-        tol_p: f64,
     ) -> bool {
         self.residual(p, q, a, b);
         let (top, bottom) = self.sol.split_at(self.n);
-        let inf = |v: &[f64]| v.iter().fold(0.0f64, |acc, r| acc.max(r.abs()));
-        inf(top) <= tol_d && inf(bottom) <= tol_p
+        top.iter().all(|r| r.abs() <= tol_d)
+            && bottom
+                .iter()
+                .zip(b)
+                .all(|(r, bi)| r.abs() <= tol * (1.0 + bi.abs()))
     }
 
     /// `slack[i] = b_i - A_i x`, the conic slack of every row.
@@ -391,6 +400,25 @@ mod tests {
     }
 
     #[test]
+    fn a_far_row_does_not_loosen_the_test_of_the_others() {
+        // The QP above with a fourth row, d1 <= 1e12 (a far bound). With nothing guessed
+        // active, the first system's d = (0.5, 0.5) violates d0 <= 0.2 by 0.3; a tolerance
+        // scaled by the largest right-hand side (1e-9 * 1e12) would accept it.
+        let (mut s, p, q, _, _) = qp();
+        s.m = 4;
+        s.n_nonneg = 3;
+        s.a_colptr = vec![0, 2, 5];
+        s.a_rowval = vec![0, 1, 0, 2, 3];
+        let a = vec![1.0; 5];
+        let b = vec![1.0, 0.2, 5.0, 1e12];
+        let mut g = ActiveSetQp::new(&s, 0).unwrap();
+        assert!(!g.solve(&p, &q, &a, &b, &[0.0; 4], 1e-9));
+        let mut g = ActiveSetQp::new(&s, 1).unwrap();
+        assert!(g.solve(&p, &q, &a, &b, &[0.0; 4], 1e-9));
+        assert!(close(g.primal(), &[0.2, 0.8]), "{:?}", g.primal());
+    }
+
+    #[test]
     fn wrong_lengths_are_refused() {
         let (s, p, q, a, b) = qp();
         let mut g = ActiveSetQp::new(&s, 3).unwrap();
@@ -400,9 +428,16 @@ mod tests {
 
     #[test]
     fn non_finite_data_is_refused() {
-        let (s, p, mut q, a, b) = qp();
+        let (s, p, mut q, a, mut b) = qp();
         q[0] = f64::NAN;
         let mut g = ActiveSetQp::new(&s, 3).unwrap();
         assert!(!g.solve(&p, &q, &a, &b, &[0.0, 1.0, 0.0], 1e-9));
+        // A non-finite value on a row off the working set, or in the guess, is refused too.
+        q[0] = -2.0;
+        b[2] = f64::INFINITY;
+        assert!(!g.solve(&p, &q, &a, &b, &[0.0, 1.0, 0.0], 1e-9));
+        b[2] = 5.0;
+        assert!(!g.solve(&p, &q, &a, &b, &[0.0, 1.0, f64::NAN], 1e-9));
+        assert!(g.solve(&p, &q, &a, &b, &[0.0, 1.0, 0.0], 1e-9));
     }
 }

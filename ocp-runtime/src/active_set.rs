@@ -157,8 +157,9 @@ impl ActiveSetQp {
 
     /// Tries to solve `min 1/2 d'Pd + q'd  s.t.  A d + s = b, s in K` (the structure's cones)
     /// with the equality rows and the rows whose entry of `guess` (a previous conic dual)
-    /// exceeds a millionth of the largest (at least of 1) as the first working set. True if a solution satisfying the KKT conditions to `tol` (relative to the
-    /// data) was found; it is then in [`primal`](Self::primal) and [`dual`](Self::dual).
+    /// exceeds a millionth of the largest (at least of 1) as the first working set. True if a
+    /// solution satisfying the KKT conditions to `tol` (relative to the data) was found; it is
+    /// then in [`primal`](Self::primal) and [`dual`](Self::dual).
     pub fn solve(
         &mut self,
         p: &[f64],
@@ -195,14 +196,12 @@ impl ActiveSetQp {
             if !self.stationary_and_on_working_set(p, q, a, b, tol, tol_d) {
                 return false;
             }
-            // Primal feasibility off the working set, dual feasibility on it. Multipliers are
-            // in the units of the gradient, and a negative one clipped to zero below moves the
-            // stationarity residual by at most its size times its row.
-            let ytol = tol_d;
+            // Primal feasibility off the working set, dual feasibility on it (multipliers are
+            // in the units of the gradient, so they share the stationarity tolerance).
             let mut changed = false;
             self.slacks(a, b);
             for i in self.n_zero..self.m {
-                if self.working[i] && self.y[i] < -ytol {
+                if self.working[i] && self.y[i] < -tol_d {
                     self.working[i] = false;
                     changed = true;
                 } else if !self.working[i] && self.slack[i] < -tol * (1.0 + b[i].abs()) {

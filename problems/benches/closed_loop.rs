@@ -227,6 +227,11 @@ fn pct(sorted: &[Duration], q: f64) -> f64 {
 
 fn variants() -> Vec<(&'static str, SqpSettings)> {
     let b = SqpSettings::builder;
+    // The closed-loop settings with another active-set guess (`None`: every QP to Clarabel).
+    let guess = |k| SqpSettings {
+        qp_active_set_guess: k,
+        ..registry::settings()
+    };
     let mut v = vec![
         ("defaults", SqpSettings::default()),
         ("registry::settings()", registry::settings()),
@@ -249,34 +254,10 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
             "registry::settings() rti",
             registry::settings_for(ocp_runtime::SqpMode::Rti),
         ),
-        (
-            "registry::settings() no guess",
-            SqpSettings {
-                qp_active_set_guess: None,
-                ..registry::settings()
-            },
-        ),
-        (
-            "registry::settings() guess 1",
-            SqpSettings {
-                qp_active_set_guess: Some(1),
-                ..registry::settings()
-            },
-        ),
-        (
-            "registry::settings() guess 6",
-            SqpSettings {
-                qp_active_set_guess: Some(6),
-                ..registry::settings()
-            },
-        ),
-        (
-            "registry::settings() guess 12",
-            SqpSettings {
-                qp_active_set_guess: Some(12),
-                ..registry::settings()
-            },
-        ),
+        ("registry::settings() no guess", guess(None)),
+        ("registry::settings() guess 1", guess(Some(1))),
+        ("registry::settings() guess 6", guess(Some(6))),
+        ("registry::settings() guess 12", guess(Some(12))),
         (
             "registry::settings() rti no guess",
             SqpSettings {

@@ -95,7 +95,8 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     qp_tight: B,
     /// The normal QP from a guessed active set (see `solve_normal_qp`).
     guess: Option<ActiveSetQp>,
-    /// The guessed conic dual, `[lambda; mu_l; mu_u]`.
+    /// The current multipliers as one conic dual, `[lambda; mu_l; mu_u]`: the guess of a
+    /// normal QP.
     yg: Vec<f64>,
     z: Vec<f64>,
     zt: Vec<f64>,
@@ -380,10 +381,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             // QP, elastic if needed.
             self.asm
                 .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
-            let (m_all, ml) = (self.yg.len(), self.lam.len());
-            self.yg[..ml].copy_from_slice(&self.lam);
-            self.yg[ml..ml + nl].copy_from_slice(&self.mul);
-            self.yg[ml + nl..m_all].copy_from_slice(&self.muu);
             let status = self.solve_normal_qp(false, &mut res);
             res.sqp_iterations += 1;
             let mut theta_lin = 0.0;
@@ -542,21 +539,33 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         }
     }
 
-    /// Solves the normal QP at the current data, first from the active set guessed by `yg`
-    /// if the settings ask for it, then with the QP backend. The step goes to `d` and the
-    /// conic dual to `lq`; for the second-order correction (`soc`: right-hand side `bs`) the
+    /// Solves the normal QP at the current data, first from a guessed active set if the
+    /// settings ask for it, then with the QP backend. The guess is the current multipliers,
+    /// or for the second-order correction (`soc`: right-hand side `bs`) the duals of the QP
+    /// just solved. The step goes to `d` and the conic dual to `lq`; for the correction the
     /// corrected point `z + d_soc` goes to `zt` instead and `lq` is kept.
     pub(super) fn solve_normal_qp(&mut self, soc: bool, res: &mut SolveResult) -> QpStatus {
         let b = if soc { &self.bs } else { &self.asm.b };
         let guessed = match self.guess.as_mut() {
-            Some(g) => g.solve(
-                &self.pv,
-                &self.g,
-                &self.asm.a,
-                b,
-                &self.yg,
-                self.settings.qp_tol,
-            ),
+            Some(g) => {
+                let guess = if soc {
+                    &self.lq
+                } else {
+                    let (ml, nl) = (self.lam.len(), self.mul.len());
+                    self.yg[..ml].copy_from_slice(&self.lam);
+                    self.yg[ml..ml + nl].copy_from_slice(&self.mul);
+                    self.yg[ml + nl..].copy_from_slice(&self.muu);
+                    &self.yg
+                };
+                g.solve(
+                    &self.pv,
+                    &self.g,
+                    &self.asm.a,
+                    b,
+                    guess,
+                    self.settings.qp_tol,
+                )
+            }
             None => false,
         };
         let (x, y) = match &self.guess {

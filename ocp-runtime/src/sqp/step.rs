@@ -88,7 +88,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         for ((&r, &c), &v) in jp.rows.iter().zip(&jp.cols).zip(&self.jac) {
             self.bs[r] -= v * self.d[c];
         }
-        self.yg.copy_from_slice(&self.lq);
         let status = self.solve_normal_qp(true, res);
         res.soc_iterations += 1;
         status == QpStatus::Solved

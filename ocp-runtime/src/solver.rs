@@ -193,14 +193,31 @@ impl<M: OcpModel> OcpSolver<M> {
     pub fn set_warm_start(&mut self, z: &[f64], lambda: Option<&[f64]>) -> Result<(), InputError> {
         self.sqp.set_warm_start(z, lambda)
     }
-    /// Replaces the bound multipliers of the warm start (see
-    /// [`SqpSolver::set_bound_multipliers`]).
+    /// Replaces the bound multipliers of the warm start, per variable in canonical order as
+    /// [`lower_bound_multipliers`](Self::lower_bound_multipliers) and
+    /// [`upper_bound_multipliers`](Self::upper_bound_multipliers) give them (entries of
+    /// variables without that bound are ignored), e.g. to restore a saved iterate whole;
+    /// [`set_warm_start`](Self::set_warm_start) keeps them.
     pub fn set_bound_multipliers(
         &mut self,
         lower: &[f64],
         upper: &[f64],
     ) -> Result<(), InputError> {
-        self.sqp.set_bound_multipliers(lower, upper)
+        let n = self.num_variables();
+        InputError::check("lower bound multipliers", lower, n)?;
+        InputError::check("upper bound multipliers", upper, n)?;
+        self.sqp.with_iterate(|nlp, _, _, mul, muu| {
+            let sh = nlp.shape();
+            for (m, &i) in mul.iter_mut().zip(&sh.lower_bounded) {
+                *m = lower[i];
+            }
+            for (m, &i) in muu.iter_mut().zip(&sh.upper_bounded) {
+                *m = upper[i];
+            }
+        });
+        self.mu_lower.copy_from_slice(lower);
+        self.mu_upper.copy_from_slice(upper);
+        Ok(())
     }
 
     /// Replaces the warm start by a rollout of the dynamics from the initial state with the

@@ -584,3 +584,40 @@ fn guessed_active_sets_give_the_interior_point_solutions() {
         assert!(ipm[1] < ipm[0], "{kind:?}: IPM iterations {ipm:?}");
     }
 }
+
+/// A solution saved through the per-variable getters and restored whole (primal, constraint
+/// multipliers, bound multipliers) is a converged warm start: re-solving the same problem
+/// from it takes at most one iteration, and the bound multipliers read back as saved.
+#[test]
+fn a_saved_iterate_restores_whole() {
+    let kind = Kind::Ours;
+    let mut s = solver(kind, SqpSettings::default());
+    scene(&mut s, kind, [0.0, 0.0, 0.5, 0.0]);
+    assert_eq!(s.solve().status, SolveStatus::Solved);
+    let saved = (
+        s.primal().to_vec(),
+        s.multipliers().to_vec(),
+        s.lower_bound_multipliers().to_vec(),
+        s.upper_bound_multipliers().to_vec(),
+    );
+    assert!(
+        saved.2.iter().chain(&saved.3).any(|&m| m > 1e-6),
+        "no active bound"
+    );
+    // Another problem moves the iterate away.
+    scene(&mut s, kind, [0.5, 1.0, 0.0, -0.5]);
+    assert!(s.solve().status.is_ok());
+    scene(&mut s, kind, [0.0, 0.0, 0.5, 0.0]);
+    s.set_warm_start(&saved.0, Some(&saved.1)).unwrap();
+    s.set_bound_multipliers(&saved.2, &saved.3).unwrap();
+    assert_eq!(s.lower_bound_multipliers(), &saved.2[..]);
+    assert_eq!(s.upper_bound_multipliers(), &saved.3[..]);
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Solved);
+    assert!(r.sqp_iterations <= 1, "{r:?}");
+    let n = s.num_variables();
+    assert!(matches!(
+        s.set_bound_multipliers(&saved.2[1..], &saved.3),
+        Err(InputError::WrongLength { expected, .. }) if expected == n
+    ));
+}

@@ -6,6 +6,7 @@
 
 pub mod controller;
 pub mod double_integrator;
+pub mod escape;
 pub mod mpc;
 pub mod registry;
 pub mod unicycle;

@@ -8,13 +8,12 @@
 //! solver failure and drops the warm start. A solve stopped by its iteration limit at a feasible
 //! point is not a failure (see [`usable`]).
 //!
-//! A unicycle can come to rest facing away from its goal at a local minimum: with `v = 0` on
-//! its bound over the whole horizon the heading has no first-order effect on the cost, and
-//! every nearby plan that moves goes away from the goal. When a solve plans such a rest, the
-//! controller solves once more from a rollout that turns toward the goal before driving
-//! ([`turn_toward`]) and applies whichever usable plan has the lower objective.
+//! When a solve plans to stand still away from the goal, a local minimum of the warm-started
+//! solve, the controller solves again from other rollouts and applies the usable plan with the
+//! lowest objective ([`crate::escape`]).
 
 use crate::controller::{Action, Controller, Decision, Observation};
+use crate::escape::Escape;
 use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
 use std::time::Instant;
 
@@ -61,8 +60,8 @@ pub type ParamValue = (&'static str, f64);
 ///
 /// Each step: shift the warm start, load the observation, solve, and apply the first input of
 /// a [`usable`] solve, or of the rollout of a solve stopped by a limit or a numerical failure
-/// when that rollout is feasible; otherwise brake and start the next solve cold. The unicycle
-/// also escapes plans to stay at rest (see `docs/controllers.md`).
+/// when that rollout is feasible; otherwise brake and start the next solve cold. A usable plan
+/// that stalls is escaped from ([`crate::escape`], `docs/controllers.md`).
 pub struct MpcController<M: OcpModel> {
     name: String,
     robot: RobotMap,
@@ -73,38 +72,39 @@ pub struct MpcController<M: OcpModel> {
     x0: Vec<f64>,
     order: Vec<usize>,
     warm: bool,
-    /// The unicycle's `(w_max, v_max)` parameter indices: the rest escape is on when the
-    /// model has both.
-    escape_params: Option<(usize, usize)>,
-    /// The rest escape's buffers: its inputs, and the rest plan kept while it is tried.
+    /// The stall escape, on when the model has the parameters its rollouts read.
+    escape: Option<Escape>,
+    /// The escape's buffers: a candidate's inputs, and the best usable plan so far (primal,
+    /// multipliers, bound multipliers) kept while the others are tried.
     escape_u: Vec<f64>,
-    rest_z: Vec<f64>,
-    rest_lam: Vec<f64>,
+    best: Plan,
 }
 
-/// A planned speed at most this (m/s) over the whole horizon counts as planning to rest.
-const REST_SPEED: f64 = 1e-3;
+/// A stored iterate of the solver.
+struct Plan {
+    z: Vec<f64>,
+    lam: Vec<f64>,
+    mul: Vec<f64>,
+    muu: Vec<f64>,
+}
 
-/// Inputs `[v, omega]` per stage that turn a unicycle at `(px, py, theta)` toward `goal` as
-/// fast as `w_lim` allows and then drive at `v_max` toward it (the speed scaled by the cosine
-/// of the remaining heading error, zero while it exceeds 90 degrees).
-pub fn turn_toward(x: &[f64], goal: [f64; 2], dt: f64, w_lim: f64, v_max: f64, u: &mut [f64]) {
-    use std::f64::consts::{PI, TAU};
-    let target = (goal[1] - x[1]).atan2(goal[0] - x[0]);
-    let mut theta = x[2];
-    for uk in u.chunks_exact_mut(2) {
-        let err = (target - theta + PI).rem_euclid(TAU) - PI;
-        let omega = (err / dt).clamp(-w_lim, w_lim);
-        let rest = err - omega * dt;
-        uk[0] = if rest.abs() < PI / 2.0 {
-            v_max * rest.cos()
-        } else {
-            0.0
-        };
-        uk[1] = omega;
-        theta += omega * dt;
+impl Plan {
+    fn save<M: OcpModel>(&mut self, s: &OcpSolver<M>) {
+        self.z.copy_from_slice(s.primal());
+        self.lam.copy_from_slice(s.multipliers());
+        self.mul.copy_from_slice(s.lower_bound_multipliers());
+        self.muu.copy_from_slice(s.upper_bound_multipliers());
+    }
+
+    /// Restores the plan; restoring the solver's own finite vectors cannot fail, and if it
+    /// did the caller counts the step as a failure.
+    fn restore<M: OcpModel>(&self, s: &mut OcpSolver<M>) -> bool {
+        s.set_warm_start(&self.z, Some(&self.lam)).is_ok()
+            && s.set_bound_multipliers(&self.mul, &self.muu).is_ok()
     }
 }
+
+pub use crate::escape::turn_toward;
 
 /// Why a controller could not be set up.
 #[derive(Debug, Clone, PartialEq)]
@@ -160,9 +160,13 @@ impl<M: OcpModel> MpcController<M> {
         ];
         let dt_index = index("dt").ok_or(SetupError::MissingParam("dt"))?;
         let x0 = vec![0.0; layout.nx()];
-        let escape_params = match robot {
-            RobotMap::Unicycle => index("w_max").zip(index("v_max")),
-            RobotMap::DoubleIntegrator => None,
+        let escape = match robot {
+            RobotMap::Unicycle => index("w_max")
+                .zip(index("v_max"))
+                .map(|(w_max, v_max)| Escape::Turn { w_max, v_max }),
+            RobotMap::DoubleIntegrator => index("a_max")
+                .zip(index("v_max"))
+                .map(|(a_max, v_max)| Escape::Headings { a_max, v_max }),
         };
         let solver =
             OcpSolver::new(model, settings).map_err(|e| SetupError::Solver(e.to_string()))?;
@@ -177,10 +181,14 @@ impl<M: OcpModel> MpcController<M> {
             x0,
             order: Vec::new(),
             warm: false,
-            escape_params,
+            escape,
             escape_u: vec![0.0; layout.horizon * layout.nu()],
-            rest_z: vec![0.0; n],
-            rest_lam: vec![0.0; m],
+            best: Plan {
+                z: vec![0.0; n],
+                lam: vec![0.0; m],
+                mul: vec![0.0; n],
+                muu: vec![0.0; n],
+            },
         })
     }
 
@@ -254,47 +262,58 @@ impl<M: OcpModel> MpcController<M> {
         ) && self.solver.roll_out_inputs() <= self.solver.sqp().settings().tol_feasibility
     }
 
-    /// Whether the current plan keeps a unicycle at rest over the whole horizon.
-    fn plans_rest(&self) -> bool {
-        let horizon = self.solver.layout().horizon;
-        self.escape_params.is_some()
-            && (0..horizon).all(|k| self.solver.input(k)[0].abs() <= REST_SPEED)
+    /// Whether the current plan stalls (see [`Escape::stalls`]).
+    fn stalls(&self) -> bool {
+        let Some(escape) = self.escape else {
+            return false;
+        };
+        let s = &self.solver;
+        escape.stalls(s.layout().horizon, |k| match self.robot {
+            RobotMap::DoubleIntegrator => s.state(k)[2].hypot(s.state(k)[3]),
+            RobotMap::Unicycle => s.input(k - 1)[0].abs(),
+        })
     }
 
-    /// The rest escape: solves from [`turn_toward`]'s rollout and keeps that plan if it is
-    /// usable and has a lower objective than `rest`, the usable rest plan; otherwise the rest
-    /// plan is restored. Returns whether a usable plan is in place (restoring the solver's own
-    /// finite vectors cannot fail; if it did, the step counts as a failure).
-    fn escape_rest(&mut self, obs: &Observation<'_>, rest: &SolveResult) -> bool {
-        let Some((wi, vi)) = self.escape_params else {
+    /// The stall escape: solves from each of the escape's rollouts and keeps the usable plan
+    /// with the lowest objective, the stalled plan `stalled` included; every other plan is
+    /// dropped. Returns whether a usable plan is in place.
+    fn escape_stall(&mut self, obs: &Observation<'_>, stalled: &SolveResult) -> bool {
+        let Some(escape) = self.escape else {
             return true;
         };
-        self.rest_z.copy_from_slice(self.solver.primal());
-        self.rest_lam.copy_from_slice(self.solver.multipliers());
-        // Strictly inside the bounds, as the rollout moves every input.
-        let (w_lim, v_max) = (0.8 * self.params[wi], self.params[vi]);
-        turn_toward(
-            &self.x0,
-            obs.goal,
-            obs.time_step,
-            w_lim,
-            v_max,
-            &mut self.escape_u,
-        );
-        if self
-            .solver
-            .set_warm_start_from_inputs(&self.escape_u)
-            .is_ok()
-        {
+        self.best.save(&self.solver);
+        let mut best = stalled.objective;
+        // The last solve's plan is in the solver: no restore needed if it is the best.
+        let mut best_is_last = true;
+        for i in 0..escape.candidates() {
+            escape.rollout(
+                i,
+                &self.x0,
+                obs.goal,
+                obs.time_step,
+                &self.params,
+                &mut self.escape_u,
+            );
+            if self
+                .solver
+                .set_warm_start_from_inputs(&self.escape_u)
+                .is_err()
+            {
+                best_is_last = false;
+                continue;
+            }
             let r = self.solver.solve();
-            let lower = r.objective < rest.objective - 1e-9 * rest.objective.abs().max(1.0);
-            if self.usable(&r) && lower {
-                return true;
+            if self.usable(&r) && r.objective < best - 1e-9 * best.abs().max(1.0) {
+                best = r.objective;
+                best_is_last = true;
+                if i + 1 < escape.candidates() {
+                    self.best.save(&self.solver);
+                }
+            } else {
+                best_is_last = false;
             }
         }
-        self.solver
-            .set_warm_start(&self.rest_z, Some(&self.rest_lam))
-            .is_ok()
+        best_is_last || self.best.restore(&mut self.solver)
     }
 }
 
@@ -332,7 +351,7 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         let ok = self.load(obs) && {
             let r = self.solver.solve();
             (self.usable(&r) || self.usable_after_rollout(&r))
-                && (!self.plans_rest() || self.escape_rest(obs, &r))
+                && (!self.stalls() || self.escape_stall(obs, &r))
         };
         let solve_time = Some(start.elapsed());
         if ok {

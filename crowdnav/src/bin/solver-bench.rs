@@ -312,17 +312,8 @@ fn replay_one<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance, t: &mut Timing
     } else {
         s.set_warm_start(&inst.z, Some(&inst.lam))
             .expect("warm start");
-        let sh = s.sqp().shape();
-        let lower: Vec<f64> = sh
-            .lower_bounded
-            .iter()
-            .map(|&i| (-inst.lam_x[i]).max(0.0))
-            .collect();
-        let upper: Vec<f64> = sh
-            .upper_bounded
-            .iter()
-            .map(|&i| inst.lam_x[i].max(0.0))
-            .collect();
+        let lower: Vec<f64> = inst.lam_x.iter().map(|&l| (-l).max(0.0)).collect();
+        let upper: Vec<f64> = inst.lam_x.iter().map(|&l| l.max(0.0)).collect();
         s.set_bound_multipliers(&lower, &upper)
             .expect("bound multipliers");
     }

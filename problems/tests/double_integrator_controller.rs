@@ -1,0 +1,117 @@
+//! The double integrator's stall escape (`problems::escape`): a robot at rest in the pocket
+//! between two humans who stand at their goals, the gap between them too narrow to pass and
+//! its goal behind them, is at a local minimum of the MPC problem (the geometry of test case
+//! 186 at gamma 0.08, where the robot waited until the time limit), and the controller leaves
+//! it by solving from rollouts at other headings.
+
+use ocp_runtime::OcpSolver;
+use problems::controller::{Action, Human, Observation, RobotState};
+use problems::double_integrator::DiOurs;
+use problems::escape::STALL_SPEED;
+use problems::registry::{self, Kind, Robot};
+
+const GOAL: [f64; 2] = [0.0, 4.0];
+const DT: f64 = 0.2;
+const START: [f64; 2] = [3.99, 0.34];
+const GAMMA: f64 = 0.08;
+
+/// Two humans standing 1.21 m apart (centre to centre) between the robot and its goal, where
+/// the barriers need 1.27 m to let it through; three more parked far away.
+fn humans() -> Vec<Human> {
+    let mut h: Vec<Human> = [[3.97, 0.98], [3.65, -0.19]]
+        .into_iter()
+        .map(|position| Human {
+            position,
+            velocity: [0.0, 0.0],
+            radius: 0.3,
+        })
+        .collect();
+    h.extend((0..3).map(|i| Human {
+        position: [50.0 + 2.0 * i as f64, 50.0],
+        velocity: [0.0, 0.0],
+        radius: 0.3,
+    }));
+    h
+}
+
+fn robot_at_rest() -> RobotState {
+    RobotState {
+        position: START,
+        velocity: [0.0, 0.0],
+        heading: std::f64::consts::FRAC_PI_2,
+        speed: 0.0,
+        radius: 0.3,
+        v_pref: 1.0,
+    }
+}
+
+#[test]
+fn the_pocket_is_a_local_minimum_of_the_problem() {
+    // The premise of the escape: the solver alone, from the plan to stay, plans to stay.
+    let tuning =
+        registry::tuning(Robot::DoubleIntegrator, Kind::Ours, Some(GAMMA)).expect("tuning");
+    let mut s = OcpSolver::new(DiOurs, registry::settings()).expect("solver");
+    let lay = s.layout();
+    let p: Vec<f64> = lay
+        .params
+        .iter()
+        .map(|n| match *n {
+            "gx" => GOAL[0],
+            "gy" => GOAL[1],
+            "dt" => DT,
+            _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
+        })
+        .collect();
+    s.set_params(&p).expect("params");
+    s.set_initial_state(&[START[0], START[1], 0.0, 0.0])
+        .expect("state");
+    for k in 0..=lay.horizon {
+        for (i, h) in humans().iter().enumerate() {
+            s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
+                .expect("obstacle");
+        }
+    }
+    s.set_warm_start_from_inputs(&vec![0.0; lay.horizon * lay.nu()])
+        .expect("rest plan");
+    let r = s.solve();
+    assert!(r.status.is_ok(), "{:?}", r.status);
+    let vmax = (1..=lay.horizon)
+        .map(|k| s.state(k)[2].hypot(s.state(k)[3]))
+        .fold(0.0, f64::max);
+    assert!(vmax <= STALL_SPEED, "planned speed {vmax}");
+}
+
+#[test]
+fn the_controller_leaves_the_pocket_around_the_humans() {
+    let mut c =
+        registry::build(Robot::DoubleIntegrator, Kind::Ours, Some(GAMMA)).expect("controller");
+    let humans = humans();
+    let mut robot = robot_at_rest();
+    let dist_goal = |p: [f64; 2]| (p[0] - GOAL[0]).hypot(p[1] - GOAL[1]);
+    let start = dist_goal(robot.position);
+    for _ in 0..50 {
+        let obs = Observation {
+            robot,
+            goal: GOAL,
+            humans: &humans,
+            time_step: DT,
+        };
+        let d = c.act(&obs);
+        assert!(!d.solver_failed);
+        let Action::Acceleration(a) = d.action else {
+            panic!("not an acceleration: {:?}", d.action)
+        };
+        // The plant of `crowdnav` and of the model (exact zero-order hold).
+        for j in 0..2 {
+            robot.position[j] += robot.velocity[j] * DT + 0.5 * a[j] * DT * DT;
+            robot.velocity[j] += a[j] * DT;
+        }
+        for h in &humans[..2] {
+            let d = (robot.position[0] - h.position[0]).hypot(robot.position[1] - h.position[1]);
+            assert!(d >= 0.6, "touched a human at {:?}", robot.position);
+        }
+    }
+    // Out of the pocket and on the far side of the pair (10 s at 0.8 m/s is 8 m of travel).
+    let end = dist_goal(robot.position);
+    assert!(end < start - 2.0, "from {start} to {end} m of the goal");
+}

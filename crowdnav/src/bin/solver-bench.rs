@@ -6,8 +6,8 @@
 //!    MPC controller (MPC-DC; MPC-D-CBF, SCMPC-CBF and Ours at gamma = 0.10), driving
 //!    `OcpSolver` like `problems::mpc::MpcController`: warm start shifted by one stage
 //!    between steps, constant-velocity human prediction, brake and cold restart after a failed
-//!    solve; without the controller's unicycle rest escape (a second solve from a turning
-//!    rollout when a solve plans to stay at rest), so that every step is one solve. Every MPC
+//!    solve; without the controller's stall escapes (more solves from other rollouts when a
+//!    solve plans to stand still, `problems::escape`), so that every step is one solve. Every MPC
 //!    instance met is recorded with the starting point the solver used.
 //! 2. Replays every recorded instance `R` times with full SQP and with one real-time iteration
 //!    (RTI), each from the recorded starting point, and keeps the per-instance minimum and median

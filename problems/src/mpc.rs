@@ -275,8 +275,10 @@ impl<M: OcpModel> MpcController<M> {
     }
 
     /// The stall escape: solves from each of the escape's rollouts and keeps the usable plan
-    /// with the lowest objective, the stalled plan `stalled` included; every other plan is
-    /// dropped. Returns whether a usable plan is in place.
+    /// with the lowest objective, the stalled plan `stalled` included (for a plan applied
+    /// after the rollout of its inputs, the objective of the iterate it came from); every
+    /// other plan is dropped. Only converged or feasible candidates count ([`usable`]).
+    /// Returns whether a usable plan is in place.
     fn escape_stall(&mut self, obs: &Observation<'_>, stalled: &SolveResult) -> bool {
         let Some(escape) = self.escape else {
             return true;

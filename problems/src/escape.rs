@@ -9,21 +9,20 @@
 //! - a double integrator pressed into the pocket between two humans standing at their goals:
 //!   the gap is too narrow, the way around first leads away from the goal.
 //!
-//! In both the controller solves again from other rollouts ([`turn_toward`] for the unicycle,
-//! [`drive_along`] at headings around the goal's direction for the double integrator) and
-//! keeps the usable plan with the lowest objective: a multistart of the same problem, so the
-//! plan applied is never worse by the controller's own measure.
+//! In both the controller solves again from rollouts that head toward the goal and at
+//! [`HEADINGS`] around its direction ([`turn_to_heading`] for the unicycle, [`drive_along`]
+//! for the double integrator) and keeps the usable plan with the lowest objective: a
+//! multistart of the same problem, so the plan applied is never worse by the controller's own
+//! measure.
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-/// A planned unicycle speed at most this (m/s) at every stage counts as planning to rest.
-pub const REST_SPEED: f64 = 1e-3;
-
-/// A planned double-integrator speed at most this (m/s) at every stage after the first counts
-/// as a stall (chosen by measurement, `docs/controllers.md`).
+/// A planned speed at most this (m/s) at every stage counts as a stall (the double
+/// integrator's states `k = 1..N`, the unicycle's inputs `k = 0..N-1`; chosen by measurement,
+/// `docs/controllers.md`).
 pub const STALL_SPEED: f64 = 0.1;
 
-/// The double integrator's escape headings, as offsets from the goal's direction (rad).
+/// The escape headings, as offsets from the goal's direction (rad).
 pub const HEADINGS: [f64; 6] = [
     FRAC_PI_2 / 2.0,
     -FRAC_PI_2 / 2.0,
@@ -36,7 +35,8 @@ pub const HEADINGS: [f64; 6] = [
 /// Which escape a controller uses, with the parameter indices its rollouts read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Escape {
-    /// Unicycle: one candidate, [`turn_toward`] (`w_max`, `v_max` parameter indices).
+    /// Unicycle: [`turn_toward`] the goal, then [`turn_to_heading`] at each of [`HEADINGS`]
+    /// (`w_max`, `v_max` parameter indices).
     Turn {
         /// Index of `w_max`.
         w_max: usize,
@@ -57,19 +57,15 @@ impl Escape {
     /// How many rollouts the escape tries.
     pub fn candidates(self) -> usize {
         match self {
-            Escape::Turn { .. } => 1,
+            Escape::Turn { .. } => 1 + HEADINGS.len(),
             Escape::Headings { .. } => HEADINGS.len(),
         }
     }
 
     /// Whether the plan stalls: `speed(k)` is the planned speed of state `k = 1..=horizon`
     /// (unicycle: of input `k - 1`).
-    pub fn stalls(self, horizon: usize, speed: impl Fn(usize) -> f64) -> bool {
-        let limit = match self {
-            Escape::Turn { .. } => REST_SPEED,
-            Escape::Headings { .. } => STALL_SPEED,
-        };
-        (1..=horizon).all(|k| speed(k) <= limit)
+    pub fn stalls(horizon: usize, speed: impl Fn(usize) -> f64) -> bool {
+        (1..=horizon).all(|k| speed(k) <= STALL_SPEED)
     }
 
     /// Writes the inputs of candidate `i` (`i < candidates()`) from state `x` into `u`
@@ -85,11 +81,12 @@ impl Escape {
     ) {
         match self {
             Escape::Turn { w_max, v_max } => {
-                turn_toward(x, goal, dt, 0.8 * params[w_max], params[v_max], u)
+                let offset = i.checked_sub(1).map_or(0.0, |j| HEADINGS[j]);
+                let (w_lim, v_max) = (0.8 * params[w_max], params[v_max]);
+                turn_to_heading(x, toward(x, goal) + offset, dt, w_lim, v_max, u)
             }
             Escape::Headings { a_max, v_max } => {
-                let toward = (goal[1] - x[1]).atan2(goal[0] - x[0]);
-                let heading = toward + HEADINGS[i];
+                let heading = toward(x, goal) + HEADINGS[i];
                 drive_along(x, heading, dt, 0.8 * params[a_max], 0.9 * params[v_max], u)
             }
         }
@@ -100,7 +97,16 @@ impl Escape {
 /// fast as `w_lim` allows and then drive at `v_max` toward it (the speed scaled by the cosine
 /// of the remaining heading error, zero while it exceeds 90 degrees).
 pub fn turn_toward(x: &[f64], goal: [f64; 2], dt: f64, w_lim: f64, v_max: f64, u: &mut [f64]) {
-    let target = (goal[1] - x[1]).atan2(goal[0] - x[0]);
+    turn_to_heading(x, toward(x, goal), dt, w_lim, v_max, u)
+}
+
+/// The direction (rad) from the position `(x[0], x[1])` to `goal`.
+fn toward(x: &[f64], goal: [f64; 2]) -> f64 {
+    (goal[1] - x[1]).atan2(goal[0] - x[0])
+}
+
+/// Like [`turn_toward`], toward the heading `target` (rad) instead of a goal.
+pub fn turn_to_heading(x: &[f64], target: f64, dt: f64, w_lim: f64, v_max: f64, u: &mut [f64]) {
     let mut theta = x[2];
     for uk in u.chunks_exact_mut(2) {
         let err = (target - theta + PI).rem_euclid(TAU) - PI;
@@ -164,12 +170,29 @@ mod tests {
     }
 
     #[test]
-    fn stall_limits_differ_by_robot() {
-        let di = Escape::Headings { a_max: 0, v_max: 1 };
-        let uni = Escape::Turn { w_max: 0, v_max: 1 };
-        assert!(di.stalls(10, |_| 0.05));
-        assert!(!di.stalls(10, |k| if k == 7 { 0.2 } else { 0.0 }));
-        assert!(!uni.stalls(10, |_| 0.05));
-        assert!(uni.stalls(10, |_| 0.0));
+    fn a_stall_is_slow_at_every_stage() {
+        assert!(Escape::stalls(10, |_| 0.05));
+        assert!(!Escape::stalls(10, |k| if k == 7 { 0.2 } else { 0.0 }));
+        // Stage 0, the current state, does not count.
+        assert!(Escape::stalls(10, |k| if k == 0 { 0.8 } else { 0.0 }));
+    }
+
+    #[test]
+    fn the_unicycle_tries_the_goal_direction_first_then_the_headings() {
+        let e = Escape::Turn { w_max: 0, v_max: 1 };
+        let params = [2.0, 0.8];
+        let x = [0.0, 0.0, 0.0];
+        let goal = [0.0, 4.0];
+        assert_eq!(e.candidates(), 1 + HEADINGS.len());
+        let mut u = vec![0.0; 20];
+        let total_turn = |u: &[f64]| u.chunks(2).map(|c| c[1] * 0.2).sum::<f64>();
+        e.rollout(0, &x, goal, 0.2, &params, &mut u);
+        assert!((total_turn(&u) - FRAC_PI_2).abs() < 1e-9);
+        for (i, h) in HEADINGS.iter().enumerate() {
+            e.rollout(i + 1, &x, goal, 0.2, &params, &mut u);
+            // The turn is the shorter way round, within the 3.2 rad the horizon allows.
+            let want = (FRAC_PI_2 + h + PI).rem_euclid(TAU) - PI;
+            assert!((total_turn(&u) - want).abs() < 1e-9, "heading {h}");
+        }
     }
 }

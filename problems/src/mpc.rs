@@ -264,14 +264,12 @@ impl<M: OcpModel> MpcController<M> {
 
     /// Whether the current plan stalls (see [`Escape::stalls`]).
     fn stalls(&self) -> bool {
-        let Some(escape) = self.escape else {
-            return false;
-        };
         let s = &self.solver;
-        escape.stalls(s.layout().horizon, |k| match self.robot {
-            RobotMap::DoubleIntegrator => s.state(k)[2].hypot(s.state(k)[3]),
-            RobotMap::Unicycle => s.input(k - 1)[0].abs(),
-        })
+        self.escape.is_some()
+            && Escape::stalls(s.layout().horizon, |k| match self.robot {
+                RobotMap::DoubleIntegrator => s.state(k)[2].hypot(s.state(k)[3]),
+                RobotMap::Unicycle => s.input(k - 1)[0].abs(),
+            })
     }
 
     /// The stall escape: solves from each of the escape's rollouts and keeps the usable plan

@@ -136,6 +136,12 @@ impl<M: OcpModel> OcpSolver<M> {
         r
     }
 
+    /// The smallest barrier value of the distance constraints at the initial state (see
+    /// [`OcpNlp::initial_distance`]); `None` for a model without distance constraints.
+    pub fn initial_distance(&self) -> Option<f64> {
+        self.sqp.nlp().initial_distance()
+    }
+
     /// Input `u_k` of the current iterate (k = 0..N-1; an empty slice beyond).
     pub fn input(&self, k: usize) -> &[f64] {
         let lay = self.layout();

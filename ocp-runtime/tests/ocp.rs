@@ -621,3 +621,39 @@ fn a_saved_iterate_restores_whole() {
         Err(InputError::WrongLength { expected, .. }) if expected == n
     ));
 }
+
+/// MPC-DC's distance constraint at the current state, which the NLP has no row for: the
+/// smallest barrier value over the obstacles at stage 0 (here `|p - o| - (0.3 + 0.3 + 0.2)`),
+/// `None` for a model without distance constraints, and not finite for a non-finite state.
+#[test]
+fn the_initial_distance_is_the_smallest_stage_zero_barrier() {
+    let place = |s: &mut OcpSolver<Di>, near: [f64; 3]| {
+        for k in 0..=N {
+            for i in 0..M {
+                let o = if i == 0 {
+                    near
+                } else {
+                    [-20.0, 10.0 * i as f64, 0.3]
+                };
+                s.set_obstacle(k, i, &o).unwrap();
+            }
+        }
+    };
+    let mut dc = solver(Kind::Dc, SqpSettings::default());
+    dc.set_initial_state(&[0.0, 0.0, 0.5, 0.0]).unwrap();
+    dc.set_params(&Di(Kind::Dc).params([6.0, 0.0], 0.1))
+        .unwrap();
+    place(&mut dc, [0.6, 0.3, 0.3]);
+    let want = 0.6f64.hypot(0.3) - 0.8;
+    let got = dc.initial_distance().unwrap();
+    assert!((got - want).abs() < 1e-12, "{got} against {want}");
+    // Only stage 0 counts: a later stage that is closer does not.
+    dc.set_obstacle(3, 0, &[0.0, 0.1, 0.3]).unwrap();
+    assert!((dc.initial_distance().unwrap() - want).abs() < 1e-12);
+    // A non-finite state is refused but stored (the next solve reports it).
+    assert!(dc.set_initial_state(&[f64::NAN, 0.0, 0.5, 0.0]).is_err());
+    assert!(!dc.initial_distance().unwrap().is_finite());
+    let mut dcbf = solver(Kind::Dcbf, SqpSettings::default());
+    place(&mut dcbf, [0.6, 0.3, 0.3]);
+    assert_eq!(dcbf.initial_distance(), None);
+}

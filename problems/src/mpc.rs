@@ -5,7 +5,8 @@
 //! predicts every human at constant velocity over the horizon (the paper's linear obstacle
 //! model), solves warm-started from the previous step's solution shifted by one stage, and returns
 //! the first input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
-//! solver failure and drops the warm start. A solve stopped by its iteration limit at a feasible
+//! solver failure and drops the warm start; so it does, without a solve, when the current state
+//! violates a distance constraint, which MPC-DC imposes from `k = 0` (paper eq. 3). A solve stopped by its iteration limit at a feasible
 //! point is not a failure (see [`usable`]).
 //!
 //! When a solve plans to stand still away from the goal, a local minimum of the warm-started
@@ -262,6 +263,16 @@ impl<M: OcpModel> MpcController<M> {
         ) && self.solver.roll_out_inputs() <= self.solver.sqp().settings().tol_feasibility
     }
 
+    /// Whether the distance constraints hold at the current state. MPC-DC (paper eq. 3)
+    /// imposes them at `k = 0..N-1`; the NLP has rows at `k = 1..N` only, as the one at
+    /// `k = 0` is constant ([`OcpSolver::initial_distance`]), so the controller checks it here:
+    /// a violation beyond the feasibility tolerance makes the paper's problem infeasible, and
+    /// the step fails (brakes) without a solve. True for a model without distance constraints.
+    fn initial_distance_holds(&self) -> bool {
+        let tol = self.solver.sqp().settings().tol_feasibility;
+        self.solver.initial_distance().is_none_or(|h| h >= -tol)
+    }
+
     /// Whether the current plan stalls (see [`Escape::stalls`]).
     fn stalls(&self) -> bool {
         let s = &self.solver;
@@ -348,7 +359,7 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         if self.warm {
             self.solver.shift_warm_start();
         }
-        let ok = self.load(obs) && {
+        let ok = self.load(obs) && self.initial_distance_holds() && {
             let r = self.solver.solve();
             (self.usable(&r) || self.usable_after_rollout(&r))
                 && (!self.stalls() || self.escape_stall(obs, &r))

@@ -1,12 +1,13 @@
-//! The double integrator's stall escape (`problems::escape`): a robot at rest in the pocket
-//! between two humans who stand at their goals, the gap between them too narrow to pass and
-//! its goal behind them, is at a local minimum of the MPC problem (the geometry of test case
-//! 186 at gamma 0.08, where the robot waited until the time limit), and the controller leaves
-//! it by solving from rollouts at other headings.
+//! The double integrator's controller layer. The stall escape (`problems::escape`): a robot
+//! at rest in the pocket between two humans who stand at their goals, the gap between them too
+//! narrow to pass and its goal behind them, is at a local minimum of the MPC problem (the
+//! geometry of test case 186 at gamma 0.08, where the robot waited until the time limit), and
+//! the controller leaves it by solving from rollouts at other headings. And MPC-DC's distance
+//! constraint at the current state, which the NLP has no row for.
 
 use ocp_runtime::OcpSolver;
 use problems::controller::{Action, Human, Observation, RobotState};
-use problems::double_integrator::DiOurs;
+use problems::double_integrator::{DiMpcDc, DiOurs};
 use problems::escape::STALL_SPEED;
 use problems::registry::{self, Kind, Robot};
 
@@ -35,8 +36,12 @@ fn humans() -> Vec<Human> {
 }
 
 fn robot_at_rest() -> RobotState {
+    robot_resting_at(START)
+}
+
+fn robot_resting_at(position: [f64; 2]) -> RobotState {
     RobotState {
-        position: START,
+        position,
         velocity: [0.0, 0.0],
         heading: std::f64::consts::FRAC_PI_2,
         speed: 0.0,
@@ -114,4 +119,60 @@ fn the_controller_leaves_the_pocket_around_the_humans() {
     // Out of the pocket and on the far side of the pair (10 s at 0.8 m/s is 8 m of travel).
     let end = dist_goal(robot.position);
     assert!(end < start - 2.0, "from {start} to {end} m of the goal");
+}
+
+/// MPC-DC imposes its distance constraint from the current state on (paper eq. 3): with a
+/// human standing 0.825 m from the robot's centre, inside the 0.835 m the barrier keeps, the
+/// NLP's rows (stages 1..N) are satisfiable by moving 0.02 m away in the first step, but the
+/// paper's problem is not, and the controller brakes; at 0.90 m it drives.
+#[test]
+fn mpc_dc_brakes_when_the_current_state_violates_its_distance_constraint() {
+    for (gap, fails) in [(0.825, true), (0.90, false)] {
+        // In the open, away from the pocket's humans.
+        let at = [0.0, -4.0];
+        let humans: Vec<Human> = std::iter::once([at[0], at[1] + gap])
+            .chain((0..4).map(|i| [50.0 + 2.0 * i as f64, 50.0]))
+            .map(|position| Human {
+                position,
+                velocity: [0.0, 0.0],
+                radius: 0.3,
+            })
+            .collect();
+        let obs = Observation {
+            robot: robot_resting_at(at),
+            goal: [at[0] + 4.0, at[1]],
+            humans: &humans,
+            time_step: DT,
+        };
+        let mut c =
+            registry::build(Robot::DoubleIntegrator, Kind::MpcDc, None).expect("controller");
+        let d = c.act(&obs);
+        assert_eq!(d.solver_failed, fails, "gap {gap}: {d:?}");
+        assert_eq!(matches!(d.action, Action::Brake), fails, "gap {gap}: {d:?}");
+        // The premise: the NLP alone has a solution at both gaps.
+        let tuning = registry::tuning(Robot::DoubleIntegrator, Kind::MpcDc, None).expect("tuning");
+        let mut s = OcpSolver::new(DiMpcDc, registry::settings()).expect("solver");
+        let lay = s.layout();
+        let p: Vec<f64> = lay
+            .params
+            .iter()
+            .map(|n| match *n {
+                "gx" => obs.goal[0],
+                "gy" => obs.goal[1],
+                "dt" => DT,
+                _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
+            })
+            .collect();
+        s.set_params(&p).expect("params");
+        s.set_initial_state(&[at[0], at[1], 0.0, 0.0])
+            .expect("state");
+        for k in 0..=lay.horizon {
+            for (i, h) in humans.iter().enumerate() {
+                s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
+                    .expect("obstacle");
+            }
+        }
+        assert!(s.solve().status.is_ok(), "gap {gap}");
+        assert_eq!(s.initial_distance().map(|h| h < 0.0), Some(fails));
+    }
 }

@@ -7,7 +7,9 @@
 //!    `OcpSolver` like `problems::mpc::MpcController`: warm start shifted by one stage
 //!    between steps, constant-velocity human prediction, brake and cold restart after a failed
 //!    solve; without the controller's stall escapes (more solves from other rollouts when a
-//!    solve plans to stand still, `problems::escape`), so that every step is one solve. Every MPC
+//!    solve plans to stand still, `problems::escape`), so that every step is one solve, and
+//!    without its check of MPC-DC's distance constraint at the current state (a step that
+//!    brakes without a solve), so that every step has an instance. Every MPC
 //!    instance met is recorded with the starting point the solver used.
 //! 2. Replays every recorded instance `R` times with full SQP and with one real-time iteration
 //!    (RTI), each from the recorded starting point, and keeps the per-instance minimum and median

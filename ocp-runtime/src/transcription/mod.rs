@@ -321,6 +321,41 @@ impl<M: OcpModel> OcpNlp<M> {
         &self.par.x_init
     }
 
+    /// The smallest barrier value of the distance constraints at the initial state and the
+    /// stage-0 obstacles, over every distance constraint and obstacle; `None` for a model
+    /// without one. The NLP imposes distance rows at `k = 1..N` only, as a row at `k = 0` would
+    /// be constant in the decision variables; a controller that states the constraint from
+    /// `k = 0` (MPC-DC, paper eq. 3) reads its value here, and a negative one makes that
+    /// problem infeasible whatever the solver does. Not finite if an input is not.
+    /// Allocates nothing.
+    pub fn initial_distance(&self) -> Option<f64> {
+        let d = self.d;
+        let mut worst: Option<f64> = None;
+        let mut v = [0.0];
+        for s in self
+            .safety
+            .iter()
+            .filter(|s| s.kind == SafetyKind::Distance)
+        {
+            for i in 0..d.mo {
+                let a = StageArgs {
+                    x: &self.par.x_init,
+                    u: &self.par.zero_u,
+                    p: &self.par.p,
+                    s: &self.par.s[..d.ns],
+                    o: &self.par.obs[i * d.no..(i + 1) * d.no],
+                };
+                self.model.value(StageFn::Barrier(s.barrier), &a, &mut v);
+                // The minimum, with a NaN kept once met.
+                worst = Some(match worst {
+                    Some(w) if w.is_nan() || w <= v[0] => w,
+                    _ => v[0],
+                });
+            }
+        }
+        worst
+    }
+
     /// Sets `x_init`; the values are stored even when an entry is not finite (the next solve then
     /// reports the error).
     pub fn set_initial_state(&mut self, x: &[f64]) -> Result<(), InputError> {

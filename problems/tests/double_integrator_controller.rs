@@ -107,9 +107,9 @@ fn the_controller_leaves_the_pocket_around_the_humans() {
             panic!("not an acceleration: {:?}", d.action)
         };
         // The plant of `crowdnav` and of the model (exact zero-order hold).
-        for j in 0..2 {
-            robot.position[j] += robot.velocity[j] * DT + 0.5 * a[j] * DT * DT;
-            robot.velocity[j] += a[j] * DT;
+        for (j, aj) in a.iter().enumerate() {
+            robot.position[j] += robot.velocity[j] * DT + 0.5 * aj * DT * DT;
+            robot.velocity[j] += aj * DT;
         }
         for h in &humans[..2] {
             let d = (robot.position[0] - h.position[0]).hypot(robot.position[1] - h.position[1]);

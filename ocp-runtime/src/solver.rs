@@ -202,8 +202,9 @@ impl<M: OcpModel> OcpSolver<M> {
     /// Replaces the bound multipliers of the warm start, per variable in canonical order as
     /// [`lower_bound_multipliers`](Self::lower_bound_multipliers) and
     /// [`upper_bound_multipliers`](Self::upper_bound_multipliers) give them (entries of
-    /// variables without that bound are ignored), e.g. to restore a saved iterate whole;
-    /// [`set_warm_start`](Self::set_warm_start) keeps them.
+    /// variables without that bound are ignored and read back as zero), e.g. to restore a
+    /// saved iterate whole; [`set_warm_start`](Self::set_warm_start) keeps them. (The
+    /// [`SqpSolver`] method of the same name takes them per bounded variable instead.)
     pub fn set_bound_multipliers(
         &mut self,
         lower: &[f64],
@@ -212,17 +213,20 @@ impl<M: OcpModel> OcpSolver<M> {
         let n = self.num_variables();
         InputError::check("lower bound multipliers", lower, n)?;
         InputError::check("upper bound multipliers", upper, n)?;
+        let (cache_lo, cache_up) = (&mut self.mu_lower, &mut self.mu_upper);
+        cache_lo.fill(0.0);
+        cache_up.fill(0.0);
         self.sqp.with_iterate(|nlp, _, _, mul, muu| {
             let sh = nlp.shape();
             for (m, &i) in mul.iter_mut().zip(&sh.lower_bounded) {
                 *m = lower[i];
+                cache_lo[i] = lower[i];
             }
             for (m, &i) in muu.iter_mut().zip(&sh.upper_bounded) {
                 *m = upper[i];
+                cache_up[i] = upper[i];
             }
         });
-        self.mu_lower.copy_from_slice(lower);
-        self.mu_upper.copy_from_slice(upper);
         Ok(())
     }
 

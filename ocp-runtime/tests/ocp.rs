@@ -614,7 +614,9 @@ fn a_saved_iterate_restores_whole() {
     assert_eq!(s.upper_bound_multipliers(), &saved.3[..]);
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved);
-    assert!(r.sqp_iterations <= 1, "{r:?}");
+    // Converged at once: the restored multipliers, bound multipliers included, certify it
+    // (with the bound multipliers left at zero it takes an iteration).
+    assert_eq!(r.sqp_iterations, 0, "{r:?}");
     let n = s.num_variables();
     assert!(matches!(
         s.set_bound_multipliers(&saved.2[1..], &saved.3),
@@ -644,6 +646,10 @@ fn the_initial_distance_is_the_smallest_stage_zero_barrier() {
     dc.set_params(&Di(Kind::Dc).params([6.0, 0.0], 0.1))
         .unwrap();
     place(&mut dc, [0.6, 0.3, 0.3]);
+    // The nearest obstacle in a middle slot, another close one after it.
+    dc.set_obstacle(0, 0, &[-20.0, 0.0, 0.3]).unwrap();
+    dc.set_obstacle(0, 2, &[0.6, 0.3, 0.3]).unwrap();
+    dc.set_obstacle(0, 3, &[0.0, -0.7, 0.3]).unwrap();
     let want = 0.6f64.hypot(0.3) - 0.8;
     let got = dc.initial_distance().unwrap();
     assert!((got - want).abs() < 1e-12, "{got} against {want}");

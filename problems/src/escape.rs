@@ -9,11 +9,11 @@
 //! - a double integrator pressed into the pocket between two humans standing at their goals:
 //!   the gap is too narrow, the way around first leads away from the goal.
 //!
-//! In both the controller solves again from rollouts that head toward the goal and at
-//! [`HEADINGS`] around its direction ([`turn_to_heading`] for the unicycle, [`drive_along`]
-//! for the double integrator) and keeps the usable plan with the lowest objective: a
-//! multistart of the same problem, so the plan applied is never worse by the controller's own
-//! measure.
+//! In both the controller solves again from rollouts at [`HEADINGS`] around the goal's
+//! direction ([`drive_along`] for the double integrator; for the unicycle [`turn_toward`] the
+//! goal first, then [`turn_to_heading`]) and keeps the usable plan with the lowest objective:
+//! a multistart of the same problem, so the plan applied is never worse by the controller's
+//! own measure.
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
@@ -68,8 +68,9 @@ impl Escape {
         (1..=horizon).all(|k| speed(k) <= STALL_SPEED)
     }
 
-    /// Writes the inputs of candidate `i` (`i < candidates()`) from state `x` into `u`
-    /// (stage-major), strictly inside the input bounds given by `params`.
+    /// Writes the inputs of candidate `i` (`i < candidates()`, panics otherwise) from state
+    /// `x` into `u` (stage-major), within the input bounds given by `params` (the solver's
+    /// warm start from inputs then moves them strictly inside).
     pub fn rollout(
         self,
         i: usize,
@@ -110,7 +111,8 @@ pub fn turn_to_heading(x: &[f64], target: f64, dt: f64, w_lim: f64, v_max: f64, 
     let mut theta = x[2];
     for uk in u.chunks_exact_mut(2) {
         let err = (target - theta + PI).rem_euclid(TAU) - PI;
-        let omega = (err / dt).clamp(-w_lim, w_lim);
+        // `max`/`min` rather than `clamp`, which panics for a negative or NaN limit.
+        let omega = (err / dt).max(-w_lim).min(w_lim);
         let rest = err - omega * dt;
         uk[0] = if rest.abs() < FRAC_PI_2 {
             v_max * rest.cos()
@@ -122,7 +124,8 @@ pub fn turn_to_heading(x: &[f64], target: f64, dt: f64, w_lim: f64, v_max: f64, 
     }
 }
 
-/// Accelerations `[ax, ay]` per stage that bring a double integrator at `(px, py, vx, vy)` to
+/// Accelerations `[ax, ay]` per stage that bring a double integrator at `x = (px, py, vx, vy)` (at
+/// least four entries) to
 /// the velocity `speed` along `heading` (rad) and hold it there, each acceleration at most
 /// `a_lim` in norm (so within `a_lim` in each component).
 pub fn drive_along(x: &[f64], heading: f64, dt: f64, a_lim: f64, speed: f64, u: &mut [f64]) {
@@ -173,8 +176,9 @@ mod tests {
     fn a_stall_is_slow_at_every_stage() {
         assert!(Escape::stalls(10, |_| 0.05));
         assert!(!Escape::stalls(10, |k| if k == 7 { 0.2 } else { 0.0 }));
-        // Stage 0, the current state, does not count.
+        // Stage 0, the current state, does not count; the last stage does.
         assert!(Escape::stalls(10, |k| if k == 0 { 0.8 } else { 0.0 }));
+        assert!(!Escape::stalls(10, |k| if k == 10 { 0.8 } else { 0.0 }));
     }
 
     #[test]

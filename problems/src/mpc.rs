@@ -14,6 +14,7 @@
 //! lowest objective ([`crate::escape`]).
 
 use crate::controller::{Action, Controller, Decision, Observation};
+pub use crate::escape::turn_toward;
 use crate::escape::Escape;
 use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
 use std::time::Instant;
@@ -75,10 +76,12 @@ pub struct MpcController<M: OcpModel> {
     warm: bool,
     /// The stall escape, on when the model has the parameters its rollouts read.
     escape: Option<Escape>,
-    /// The escape's buffers: a candidate's inputs, and the best usable plan so far (primal,
-    /// multipliers, bound multipliers) kept while the others are tried.
+    /// The escape's buffers: a candidate's inputs, the best usable plan so far (primal,
+    /// multipliers, bound multipliers) kept while the others are tried, and the constraint
+    /// values of the objective's evaluation.
     escape_u: Vec<f64>,
     best: Plan,
+    constraints: Vec<f64>,
 }
 
 /// A stored iterate of the solver.
@@ -104,8 +107,6 @@ impl Plan {
             && s.set_bound_multipliers(&self.mul, &self.muu).is_ok()
     }
 }
-
-pub use crate::escape::turn_toward;
 
 /// Why a controller could not be set up.
 #[derive(Debug, Clone, PartialEq)]
@@ -190,6 +191,7 @@ impl<M: OcpModel> MpcController<M> {
                 mul: vec![0.0; n],
                 muu: vec![0.0; n],
             },
+            constraints: vec![0.0; m],
         })
     }
 
@@ -273,10 +275,13 @@ impl<M: OcpModel> MpcController<M> {
         self.solver.initial_distance().is_none_or(|h| h >= -tol)
     }
 
-    /// Whether the current plan stalls (see [`Escape::stalls`]).
-    fn stalls(&self) -> bool {
+    /// Whether the current plan stalls (see [`Escape::stalls`]) away from the goal (farther
+    /// from it than the robot's radius, CrowdNav's goal test).
+    fn stalls(&self, obs: &Observation<'_>) -> bool {
         let s = &self.solver;
+        let (p, g) = (obs.robot.position, obs.goal);
         self.escape.is_some()
+            && (p[0] - g[0]).hypot(p[1] - g[1]) > obs.robot.radius
             && Escape::stalls(s.layout().horizon, |k| match self.robot {
                 RobotMap::DoubleIntegrator => s.state(k)[2].hypot(s.state(k)[3]),
                 RobotMap::Unicycle => s.input(k - 1)[0].abs(),
@@ -284,16 +289,24 @@ impl<M: OcpModel> MpcController<M> {
     }
 
     /// The stall escape: solves from each of the escape's rollouts and keeps the usable plan
-    /// with the lowest objective, the stalled plan `stalled` included (for a plan applied
-    /// after the rollout of its inputs, the objective of the iterate it came from); every
-    /// other plan is dropped. Only converged or feasible candidates count ([`usable`]).
-    /// Returns whether a usable plan is in place.
-    fn escape_stall(&mut self, obs: &Observation<'_>, stalled: &SolveResult) -> bool {
+    /// with the lowest objective, the stalled plan in the solver included (its objective
+    /// evaluated at the plan itself, which for a plan applied after the rollout of its inputs
+    /// is not the solve's); every other plan is dropped. Only converged or feasible candidates
+    /// count ([`usable`]). Returns whether a usable plan is in place.
+    fn escape_stall(&mut self, obs: &Observation<'_>) -> bool {
         let Some(escape) = self.escape else {
             return true;
         };
         self.best.save(&self.solver);
-        let mut best = stalled.objective;
+        let mut best = self
+            .solver
+            .evaluate(&self.best.z, &mut self.constraints)
+            .unwrap_or(f64::INFINITY);
+        // A candidate must be lower by a relative margin; anything usable beats a non-finite
+        // objective.
+        let better = |f: f64, best: f64| {
+            f.is_finite() && (!best.is_finite() || f < best - 1e-9 * best.abs().max(1.0))
+        };
         // The last solve's plan is in the solver: no restore needed if it is the best.
         let mut best_is_last = true;
         for i in 0..escape.candidates() {
@@ -314,7 +327,7 @@ impl<M: OcpModel> MpcController<M> {
                 continue;
             }
             let r = self.solver.solve();
-            if self.usable(&r) && r.objective < best - 1e-9 * best.abs().max(1.0) {
+            if self.usable(&r) && better(r.objective, best) {
                 best = r.objective;
                 best_is_last = true;
                 if i + 1 < escape.candidates() {
@@ -362,7 +375,7 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         let ok = self.load(obs) && self.initial_distance_holds() && {
             let r = self.solver.solve();
             (self.usable(&r) || self.usable_after_rollout(&r))
-                && (!self.stalls() || self.escape_stall(obs, &r))
+                && (!self.stalls(obs) || self.escape_stall(obs))
         };
         let solve_time = Some(start.elapsed());
         if ok {

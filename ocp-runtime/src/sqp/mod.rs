@@ -239,6 +239,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// Replaces the multipliers of the lower and upper bounds (in the order of
     /// `shape().lower_bounded` and `shape().upper_bounded`) of the warm start, e.g. to replay
     /// a recorded iterate whole; [`set_warm_start`](Self::set_warm_start) keeps them.
+    /// (`OcpSolver::set_bound_multipliers` takes them per variable instead.)
     pub fn set_bound_multipliers(
         &mut self,
         lower: &[f64],

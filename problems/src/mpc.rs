@@ -269,7 +269,10 @@ impl<M: OcpModel> MpcController<M> {
     /// imposes them at `k = 0..N-1`; the NLP has rows at `k = 1..N` only, as the one at
     /// `k = 0` is constant ([`OcpSolver::initial_distance`]), so the controller checks it here:
     /// a violation beyond the feasibility tolerance makes the paper's problem infeasible, and
-    /// the step fails (brakes) without a solve. True for a model without distance constraints.
+    /// the step fails (brakes) without a solve. A robot braked inside the margin of a human who
+    /// stands still therefore stays until the human moves: from there the paper's problem has
+    /// no solution, which is the behaviour eq. 3 prescribes. True for a model without distance
+    /// constraints.
     fn initial_distance_holds(&self) -> bool {
         let tol = self.solver.sqp().settings().tol_feasibility;
         self.solver.initial_distance().is_none_or(|h| h >= -tol)

@@ -5,34 +5,26 @@
 //! the controller leaves it by solving from rollouts at other headings. And MPC-DC's distance
 //! constraint at the current state, which the NLP has no row for.
 
-use ocp_runtime::OcpSolver;
+mod common;
+
+use common::{loaded_solver, standing, DT};
 use problems::controller::{Action, Human, Observation, RobotState};
 use problems::double_integrator::{DiMpcDc, DiOurs};
 use problems::escape::STALL_SPEED;
 use problems::registry::{self, Kind, Robot};
 
 const GOAL: [f64; 2] = [0.0, 4.0];
-const DT: f64 = 0.2;
 const START: [f64; 2] = [3.99, 0.34];
 const GAMMA: f64 = 0.08;
 
 /// Two humans standing 1.21 m apart (centre to centre) between the robot and its goal, where
 /// the barriers need 1.27 m to let it through; three more parked far away.
 fn humans() -> Vec<Human> {
-    let mut h: Vec<Human> = [[3.97, 0.98], [3.65, -0.19]]
+    [[3.97, 0.98], [3.65, -0.19]]
         .into_iter()
-        .map(|position| Human {
-            position,
-            velocity: [0.0, 0.0],
-            radius: 0.3,
-        })
-        .collect();
-    h.extend((0..3).map(|i| Human {
-        position: [50.0 + 2.0 * i as f64, 50.0],
-        velocity: [0.0, 0.0],
-        radius: 0.3,
-    }));
-    h
+        .map(standing)
+        .chain(common::far_humans(3))
+        .collect()
 }
 
 fn robot_at_rest() -> RobotState {
@@ -53,29 +45,17 @@ fn robot_resting_at(position: [f64; 2]) -> RobotState {
 #[test]
 fn the_pocket_is_a_local_minimum_of_the_problem() {
     // The premise of the escape: the solver alone, from the plan to stay, plans to stay.
-    let tuning =
-        registry::tuning(Robot::DoubleIntegrator, Kind::Ours, Some(GAMMA)).expect("tuning");
-    let mut s = OcpSolver::new(DiOurs, registry::settings()).expect("solver");
+    let mut s = loaded_solver(
+        DiOurs,
+        registry::settings(),
+        Robot::DoubleIntegrator,
+        Kind::Ours,
+        Some(GAMMA),
+        GOAL,
+        &[START[0], START[1], 0.0, 0.0],
+        &humans(),
+    );
     let lay = s.layout();
-    let p: Vec<f64> = lay
-        .params
-        .iter()
-        .map(|n| match *n {
-            "gx" => GOAL[0],
-            "gy" => GOAL[1],
-            "dt" => DT,
-            _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
-        })
-        .collect();
-    s.set_params(&p).expect("params");
-    s.set_initial_state(&[START[0], START[1], 0.0, 0.0])
-        .expect("state");
-    for k in 0..=lay.horizon {
-        for (i, h) in humans().iter().enumerate() {
-            s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
-                .expect("obstacle");
-        }
-    }
     s.set_warm_start_from_inputs(&vec![0.0; lay.horizon * lay.nu()])
         .expect("rest plan");
     let r = s.solve();
@@ -130,13 +110,8 @@ fn mpc_dc_brakes_when_the_current_state_violates_its_distance_constraint() {
     for (gap, fails) in [(0.825, true), (0.90, false)] {
         // In the open, away from the pocket's humans.
         let at = [0.0, -4.0];
-        let humans: Vec<Human> = std::iter::once([at[0], at[1] + gap])
-            .chain((0..4).map(|i| [50.0 + 2.0 * i as f64, 50.0]))
-            .map(|position| Human {
-                position,
-                velocity: [0.0, 0.0],
-                radius: 0.3,
-            })
+        let humans: Vec<Human> = std::iter::once(standing([at[0], at[1] + gap]))
+            .chain(common::far_humans(4))
             .collect();
         let obs = Observation {
             robot: robot_resting_at(at),
@@ -150,28 +125,16 @@ fn mpc_dc_brakes_when_the_current_state_violates_its_distance_constraint() {
         assert_eq!(d.solver_failed, fails, "gap {gap}: {d:?}");
         assert_eq!(matches!(d.action, Action::Brake), fails, "gap {gap}: {d:?}");
         // The premise: the NLP alone has a solution at both gaps.
-        let tuning = registry::tuning(Robot::DoubleIntegrator, Kind::MpcDc, None).expect("tuning");
-        let mut s = OcpSolver::new(DiMpcDc, registry::settings()).expect("solver");
-        let lay = s.layout();
-        let p: Vec<f64> = lay
-            .params
-            .iter()
-            .map(|n| match *n {
-                "gx" => obs.goal[0],
-                "gy" => obs.goal[1],
-                "dt" => DT,
-                _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
-            })
-            .collect();
-        s.set_params(&p).expect("params");
-        s.set_initial_state(&[at[0], at[1], 0.0, 0.0])
-            .expect("state");
-        for k in 0..=lay.horizon {
-            for (i, h) in humans.iter().enumerate() {
-                s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
-                    .expect("obstacle");
-            }
-        }
+        let mut s = loaded_solver(
+            DiMpcDc,
+            registry::settings(),
+            Robot::DoubleIntegrator,
+            Kind::MpcDc,
+            None,
+            obs.goal,
+            &[at[0], at[1], 0.0, 0.0],
+            &humans,
+        );
         assert!(s.solve().status.is_ok(), "gap {gap}");
         assert_eq!(s.initial_distance().map(|h| h < 0.0), Some(fails));
     }

@@ -2,6 +2,9 @@
 //! (a robot at rest facing away from its goal is a local minimum of the MPC problem, and the
 //! controller leaves it by turning), and the rollout of a plan stopped by the iteration limit.
 
+mod common;
+
+use common::DT;
 use ocp_runtime::{OcpModel, OcpSolver, SqpSettings};
 use problems::controller::{Action, Human, Observation, RobotState};
 use problems::mpc::turn_toward;
@@ -9,17 +12,10 @@ use problems::registry::{self, Kind, Robot};
 use problems::unicycle::UniOurs;
 
 const GOAL: [f64; 2] = [4.0, 0.0];
-const DT: f64 = 0.2;
 
-/// Humans parked far away, where no barrier binds.
+/// Five humans parked far away, where no barrier binds.
 fn far_humans() -> Vec<Human> {
-    (0..5)
-        .map(|i| Human {
-            position: [50.0 + 2.0 * i as f64, 50.0],
-            velocity: [0.0, 0.0],
-            radius: 0.3,
-        })
-        .collect()
+    common::far_humans(5).collect()
 }
 
 /// At the origin, at rest, facing away from the goal (heading pi).
@@ -43,28 +39,17 @@ fn solver_among_far_humans<M: OcpModel>(
     goal: [f64; 2],
     x0: [f64; 3],
 ) -> OcpSolver<M> {
-    let tuning = registry::tuning(Robot::Unicycle, kind, Some(0.1)).expect("tuning");
-    let mut s = OcpSolver::new(model, settings).expect("solver");
-    let lay = s.layout();
-    let p: Vec<f64> = lay
-        .params
-        .iter()
-        .map(|n| match *n {
-            "gx" => goal[0],
-            "gy" => goal[1],
-            "dt" => DT,
-            _ => tuning.iter().find(|(t, _)| t == n).expect("tuned").1,
-        })
-        .collect();
-    s.set_params(&p).expect("params");
-    s.set_initial_state(&x0).expect("state");
-    for k in 0..=lay.horizon {
-        for (i, h) in far_humans().iter().enumerate() {
-            s.set_obstacle(k, i, &[h.position[0], h.position[1], h.radius])
-                .expect("obstacle");
-        }
-    }
-    s
+    let humans = far_humans();
+    common::loaded_solver(
+        model,
+        settings,
+        Robot::Unicycle,
+        kind,
+        Some(0.1),
+        goal,
+        &x0,
+        &humans,
+    )
 }
 
 #[test]

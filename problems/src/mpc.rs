@@ -6,8 +6,8 @@
 //! model), solves warm-started from the previous step's solution shifted by one stage, and returns
 //! the first input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
 //! solver failure and drops the warm start; so it does, without a solve, when the current state
-//! violates a distance constraint, which MPC-DC imposes from `k = 0` (paper eq. 3). A solve stopped by its iteration limit at a feasible
-//! point is not a failure (see [`usable`]).
+//! violates a distance constraint, which MPC-DC imposes from `k = 0` (paper eq. 3). A solve
+//! stopped by its iteration limit at a feasible point is not a failure (see [`usable`]).
 //!
 //! When a solve plans to stand still away from the goal, a local minimum of the warm-started
 //! solve, the controller solves again from other rollouts and applies the usable plan with the
@@ -330,14 +330,10 @@ impl<M: OcpModel> MpcController<M> {
                 continue;
             }
             let r = self.solver.solve();
-            if self.usable(&r) && better(r.objective, best) {
+            best_is_last = self.usable(&r) && better(r.objective, best);
+            if best_is_last {
                 best = r.objective;
-                best_is_last = true;
-                if i + 1 < escape.candidates() {
-                    self.best.save(&self.solver);
-                }
-            } else {
-                best_is_last = false;
+                self.best.save(&self.solver);
             }
         }
         best_is_last || self.best.restore(&mut self.solver)

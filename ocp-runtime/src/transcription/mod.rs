@@ -57,13 +57,26 @@ struct Params {
 impl Params {
     fn args<'a>(&'a self, d: &Dims, z: &'a [f64], k: usize, i: Option<usize>) -> StageArgs<'a> {
         let x0 = k * d.nxu;
+        let u = if k < d.n {
+            &z[x0 + d.nx..x0 + d.nxu]
+        } else {
+            &self.zero_u
+        };
+        self.args_at(d, &z[x0..x0 + d.nx], u, k, i)
+    }
+
+    /// The arguments of stage `k` (obstacle `i`) at the state `x` and input `u`.
+    fn args_at<'a>(
+        &'a self,
+        d: &Dims,
+        x: &'a [f64],
+        u: &'a [f64],
+        k: usize,
+        i: Option<usize>,
+    ) -> StageArgs<'a> {
         StageArgs {
-            x: &z[x0..x0 + d.nx],
-            u: if k < d.n {
-                &z[x0 + d.nx..x0 + d.nxu]
-            } else {
-                &self.zero_u
-            },
+            x,
+            u,
             p: &self.p,
             s: &self.s[k * d.ns..(k + 1) * d.ns],
             o: match i {
@@ -338,13 +351,8 @@ impl<M: OcpModel> OcpNlp<M> {
             .filter(|s| s.kind == SafetyKind::Distance)
         {
             for i in 0..d.mo {
-                let a = StageArgs {
-                    x: &self.par.x_init,
-                    u: &self.par.zero_u,
-                    p: &self.par.p,
-                    s: &self.par.s[..d.ns],
-                    o: &self.par.obs[i * d.no..(i + 1) * d.no],
-                };
+                let par = &self.par;
+                let a = par.args_at(&d, &par.x_init, &par.zero_u, 0, Some(i));
                 self.model.value(StageFn::Barrier(s.barrier), &a, &mut v);
                 // The minimum, with a NaN kept once met.
                 worst = Some(match worst {

@@ -285,7 +285,16 @@ fn solver_option_reaches_the_controllers() {
 #[test]
 fn multistart_option_reaches_the_controllers() {
     let run = |extra: &[&str]| {
-        let mut args = vec!["run", "--controller", "MPC-DC", "--case", "2"];
+        // Without the prediction spread, as the premise below was found.
+        let mut args = vec![
+            "run",
+            "--controller",
+            "MPC-DC",
+            "--case",
+            "2",
+            "--set",
+            "spread=0",
+        ];
         args.extend_from_slice(extra);
         let out = crowdnav(&args);
         assert_eq!(out.status.code(), Some(0));
@@ -297,7 +306,7 @@ fn multistart_option_reaches_the_controllers() {
         };
         (line("outcome"), line("solver failures"))
     };
-    // Case 2: with one start per solve, MPC-DC declares three steps infeasible, brakes and is
+    // Case 2 (humans predicted with their own radii): with one start per solve, MPC-DC declares three steps infeasible, brakes and is
     // hit; restarting before each verdict finds a plan at every step.
     let one = (
         "outcome collision".to_string(),

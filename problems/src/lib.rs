@@ -8,5 +8,6 @@ pub mod controller;
 pub mod double_integrator;
 pub mod escape;
 pub mod mpc;
+pub mod prediction;
 pub mod registry;
 pub mod unicycle;

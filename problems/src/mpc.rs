@@ -3,8 +3,9 @@
 //! One [`MpcController`] wraps one compiled model and its persistent solver. At each step it
 //! writes the robot's state as the initial state, the goal and the tuning into the parameters,
 //! predicts every human at constant velocity over the horizon (the paper's linear obstacle
-//! model), solves warm-started from the previous step's solution shifted by one stage, and returns
-//! the first input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
+//! model, with a disc that may spread as the prediction ages: [`crate::prediction`]), solves
+//! warm-started from the previous step's solution shifted by one stage, and returns the first
+//! input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
 //! solver failure and drops the warm start; so it does, without a solve, when the current state
 //! violates a distance constraint, which MPC-DC imposes from `k = 0` (paper eq. 3). A solve
 //! stopped by its iteration limit at a feasible point is not a failure (see [`usable`]).
@@ -16,6 +17,7 @@
 use crate::controller::{Action, Controller, Decision, Observation};
 pub use crate::escape::turn_toward;
 use crate::escape::Escape;
+use crate::prediction::predict;
 use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
 use std::time::Instant;
 
@@ -73,6 +75,8 @@ pub struct MpcController<M: OcpModel> {
     dt_index: usize,
     x0: Vec<f64>,
     order: Vec<usize>,
+    /// Spread of the predicted humans' discs ([`crate::prediction::predict`]).
+    spread: f64,
     warm: bool,
     /// The stall escape, on when the model has the parameters its rollouts read.
     escape: Option<Escape>,
@@ -117,6 +121,8 @@ pub enum SetupError {
     UnknownParam(&'static str),
     /// The solver refused the model.
     Solver(String),
+    /// The prediction spread is negative or not finite.
+    BadSpread(f64),
 }
 
 impl std::fmt::Display for SetupError {
@@ -125,6 +131,9 @@ impl std::fmt::Display for SetupError {
             SetupError::MissingParam(p) => write!(f, "the tuning has no value for parameter `{p}`"),
             SetupError::UnknownParam(p) => write!(f, "the model has no parameter `{p}`"),
             SetupError::Solver(e) => write!(f, "solver setup failed: {e}"),
+            SetupError::BadSpread(s) => {
+                write!(f, "invalid prediction spread {s}: must be finite and >= 0")
+            }
         }
     }
 }
@@ -182,6 +191,7 @@ impl<M: OcpModel> MpcController<M> {
             dt_index,
             x0,
             order: Vec::new(),
+            spread: 0.0,
             warm: false,
             escape,
             escape_u: vec![0.0; layout.horizon * layout.nu()],
@@ -193,6 +203,18 @@ impl<M: OcpModel> MpcController<M> {
             },
             constraints: vec![0.0; m],
         })
+    }
+
+    /// The controller with the humans' predicted discs spreading at `spread` times the
+    /// human's speed per second of prediction beyond the first stage
+    /// ([`crate::prediction::predict`]); 0, the constant-velocity prediction with the humans'
+    /// own radii, is the default.
+    pub fn with_prediction_spread(mut self, spread: f64) -> Result<Self, SetupError> {
+        if !(spread.is_finite() && spread >= 0.0) {
+            return Err(SetupError::BadSpread(spread));
+        }
+        self.spread = spread;
+        Ok(self)
     }
 
     /// The solver, for inspection of the last solution.
@@ -225,14 +247,9 @@ impl<M: OcpModel> MpcController<M> {
                 .sort_by(|&a, &b| dist(&obs.humans[a]).total_cmp(&dist(&obs.humans[b])));
         }
         for k in 0..=layout.horizon {
-            let t = k as f64 * obs.time_step;
             for i in 0..layout.obstacles {
                 let o = match self.order.get(i).map(|&j| &obs.humans[j]) {
-                    Some(h) => [
-                        h.position[0] + t * h.velocity[0],
-                        h.position[1] + t * h.velocity[1],
-                        h.radius,
-                    ],
+                    Some(h) => predict(h, k, obs.time_step, self.spread),
                     None => [1e3, 1e3, 0.0],
                 };
                 if self.solver.set_obstacle(k, i, &o).is_err() {

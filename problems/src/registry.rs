@@ -79,7 +79,7 @@ impl fmt::Display for RegistryError {
             RegistryError::BadGamma(None) => write!(f, "this controller needs a gamma in (0, 1]"),
             RegistryError::GammaNotUsed(k) => write!(f, "{} takes no gamma", k.name()),
             RegistryError::BadOverride(n, v) => {
-                write!(f, "cannot set `{n}` = {v}: not a finite value of a tunable parameter of this controller")
+                write!(f, "cannot set `{n}` = {v}: not a tunable parameter of this controller, or not a valid value for it")
             }
             RegistryError::Setup(e) => write!(f, "{e}"),
         }
@@ -126,6 +126,12 @@ pub const SAMPLING_MARGIN: f64 = 0.035;
 /// FS 0.35 / 0.20 / 0.10: a tighter single-step constraint is infeasible more often, and every
 /// infeasible step brakes the robot in the humans' way.
 pub const ETA: f64 = 1.0;
+/// Spread of the predicted humans' discs ([`crate::prediction`]): each grows by 0.25 times the
+/// human's speed per second of prediction beyond the first stage, 0.45 m at the end of the
+/// 2 s horizon for a human walking at 1 m/s. Chosen on 300 training cases, for both robots, as
+/// the value with the highest success of "Ours" at gamma 0.08 summed over the two robots
+/// (`docs/controllers.md`); the tuning override `spread` replaces it.
+pub const PREDICTION_SPREAD: f64 = 0.25;
 /// Exact-penalty weight `alpha` of the softened D-CBF, above the largest CBF multiplier of the
 /// hard problem that `estimate-alpha` finds over sampled states (about 4.1e3).
 pub const ALPHA: f64 = 5000.0;
@@ -213,7 +219,8 @@ pub fn build(
 /// A name that is neither in the robot's tuning nor a safety parameter of some kind (`margin`,
 /// `gamma`, `alpha`, `eta`) is an error, so a typo is never ignored; a safety parameter of
 /// another kind does not apply and is skipped, so one list serves a whole table.
-/// `gx`, `gy` and `dt` are written from each observation and cannot be overridden.
+/// `gx`, `gy` and `dt` are written from each observation and cannot be overridden. `spread`
+/// is the controller's prediction spread ([`PREDICTION_SPREAD`]), finite and `>= 0`.
 /// `settings` are the solver's ([`settings`], or [`settings_for`] one real-time iteration per
 /// step, possibly with other changes such as a multistart).
 pub fn build_tuned(
@@ -227,7 +234,15 @@ pub fn build_tuned(
     use crate::unicycle as uni;
     let mut t = tuning(robot, kind, gamma)?;
     let safety_names = ["margin", "gamma", "alpha", "eta"];
+    let mut spread = PREDICTION_SPREAD;
     for (name, value) in overrides {
+        if name == "spread" {
+            if !(value.is_finite() && *value >= 0.0) {
+                return Err(RegistryError::BadOverride(name.clone(), *value));
+            }
+            spread = *value;
+            continue;
+        }
         match t.iter_mut().find(|(n, _)| n == name) {
             Some(entry) if value.is_finite() => entry.1 = *value,
             // A safety parameter of another kind (e.g. `alpha` for MPC-D-CBF) does not apply.
@@ -235,31 +250,47 @@ pub fn build_tuned(
             _ => return Err(RegistryError::BadOverride(name.clone(), *value)),
         }
     }
-    let name = kind.name();
     let map = match robot {
         Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
         Robot::Unicycle => RobotMap::Unicycle,
     };
+    let setup = Setup {
+        name: kind.name(),
+        map,
+        settings,
+        tuning: &t,
+        spread,
+    };
+    match (robot, kind) {
+        (Robot::DoubleIntegrator, Kind::MpcDc) => setup.boxed(di::DiMpcDc),
+        (Robot::DoubleIntegrator, Kind::MpcDcbf) => setup.boxed(di::DiMpcDcbf),
+        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => setup.boxed(di::DiScmpcCbf),
+        (Robot::DoubleIntegrator, Kind::Ours) => setup.boxed(di::DiOurs),
+        (Robot::Unicycle, Kind::MpcDc) => setup.boxed(uni::UniMpcDc),
+        (Robot::Unicycle, Kind::MpcDcbf) => setup.boxed(uni::UniMpcDcbf),
+        (Robot::Unicycle, Kind::ScmpcCbf) => setup.boxed(uni::UniScmpcCbf),
+        (Robot::Unicycle, Kind::Ours) => setup.boxed(uni::UniOurs),
+    }
+}
+
+/// Everything a controller is built from, but its model.
+struct Setup<'a> {
+    name: &'a str,
+    map: RobotMap,
+    settings: SqpSettings,
+    tuning: &'a [ParamValue],
+    spread: f64,
+}
+
+impl Setup<'_> {
     fn boxed<M: OcpModel + Send + 'static>(
-        name: &str,
-        map: RobotMap,
+        self,
         model: M,
-        settings: SqpSettings,
-        t: &[ParamValue],
     ) -> Result<Box<dyn Controller>, RegistryError> {
-        MpcController::new(name, map, model, settings, t)
+        MpcController::new(self.name, self.map, model, self.settings, self.tuning)
+            .and_then(|c| c.with_prediction_spread(self.spread))
             .map(|c| Box::new(c) as Box<dyn Controller>)
             .map_err(|e| RegistryError::Setup(e.to_string()))
-    }
-    match (robot, kind) {
-        (Robot::DoubleIntegrator, Kind::MpcDc) => boxed(name, map, di::DiMpcDc, settings, &t),
-        (Robot::DoubleIntegrator, Kind::MpcDcbf) => boxed(name, map, di::DiMpcDcbf, settings, &t),
-        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => boxed(name, map, di::DiScmpcCbf, settings, &t),
-        (Robot::DoubleIntegrator, Kind::Ours) => boxed(name, map, di::DiOurs, settings, &t),
-        (Robot::Unicycle, Kind::MpcDc) => boxed(name, map, uni::UniMpcDc, settings, &t),
-        (Robot::Unicycle, Kind::MpcDcbf) => boxed(name, map, uni::UniMpcDcbf, settings, &t),
-        (Robot::Unicycle, Kind::ScmpcCbf) => boxed(name, map, uni::UniScmpcCbf, settings, &t),
-        (Robot::Unicycle, Kind::Ours) => boxed(name, map, uni::UniOurs, settings, &t),
     }
 }
 
@@ -283,5 +314,26 @@ mod tests {
             },
             s
         );
+    }
+
+    #[test]
+    fn the_prediction_spread_is_overridden_and_checked() {
+        let build = |v: f64| {
+            build_tuned(
+                Robot::DoubleIntegrator,
+                Kind::Ours,
+                Some(0.1),
+                &[("spread".to_string(), v)],
+                settings(),
+            )
+        };
+        assert!(build(0.0).is_ok());
+        assert!(build(0.5).is_ok());
+        for bad in [-0.1, f64::NAN, f64::INFINITY] {
+            assert!(
+                matches!(build(bad), Err(RegistryError::BadOverride(ref n, _)) if n == "spread"),
+                "{bad}"
+            );
+        }
     }
 }

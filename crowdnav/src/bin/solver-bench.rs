@@ -5,7 +5,8 @@
 //! 1. Runs closed-loop CrowdNav episodes (test cases `0..K`, 5 humans) for both robots and every
 //!    MPC controller (MPC-DC; MPC-D-CBF, SCMPC-CBF and Ours at gamma = 0.10), driving
 //!    `OcpSolver` like `problems::mpc::MpcController`: warm start shifted by one stage
-//!    between steps, constant-velocity human prediction, brake and cold restart after a failed
+//!    between steps, constant-velocity human prediction with the registry's spread
+//!    (`problems::prediction`), brake and cold restart after a failed
 //!    solve; without the controller's stall escapes (more solves from other rollouts when a
 //!    solve plans to stand still, `problems::escape`), so that every step is one solve, and
 //!    without its check of MPC-DC's distance constraint at the current state (a step that
@@ -30,6 +31,7 @@ use crowdnav::scenario::Phase;
 use ocp_runtime::{Nlp, OcpModel, OcpNlp, OcpSolver, SolveStatus, SqpMode, SqpSettings};
 use problems::controller::{Action, Observation};
 use problems::double_integrator::{DiMpcDc, DiMpcDcbf, DiOurs, DiScmpcCbf};
+use problems::prediction;
 use problems::registry::{self, Kind, Robot};
 use problems::unicycle::{UniMpcDc, UniMpcDcbf, UniOurs, UniScmpcCbf};
 use serde_json::{json, Value};
@@ -132,18 +134,16 @@ fn action(robot: Robot, u: &[f64]) -> Action {
     }
 }
 
-/// The predicted obstacles of one observation: constant velocity, unobserved slots parked far away.
+/// The predicted obstacles of one observation, as the controller predicts them (constant
+/// velocity, discs spreading at the registry's spread), unobserved slots parked far away.
 fn predict(obs: &Observation<'_>, horizon: usize, m: usize) -> Vec<Vec<[f64; 3]>> {
     (0..=horizon)
         .map(|k| {
-            let t = k as f64 * obs.time_step;
             (0..m)
                 .map(|i| match obs.humans.get(i) {
-                    Some(h) => [
-                        h.position[0] + t * h.velocity[0],
-                        h.position[1] + t * h.velocity[1],
-                        h.radius,
-                    ],
+                    Some(h) => {
+                        prediction::predict(h, k, obs.time_step, registry::PREDICTION_SPREAD)
+                    }
                     None => [1e3, 1e3, 0.0],
                 })
                 .collect()

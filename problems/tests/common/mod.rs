@@ -1,5 +1,7 @@
 //! Scenes shared by the controller tests: humans and a solver loaded as `MpcController` loads
 //! it.
+// Each test crate that includes this module uses part of it.
+#![allow(dead_code)]
 
 use ocp_runtime::{OcpModel, OcpSolver, SqpSettings};
 use problems::controller::Human;

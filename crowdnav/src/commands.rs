@@ -19,6 +19,7 @@ pub fn run_error(e: RunError) -> CliError {
         | RunError::Controller(ControllerError::Registry(RegistryError::BadGamma(_)))
         | RunError::Controller(ControllerError::Registry(RegistryError::GammaNotUsed(_)))
         | RunError::Controller(ControllerError::Registry(RegistryError::BadOverride(..)))
+        | RunError::Controller(ControllerError::Registry(RegistryError::BadSpread(_)))
         | RunError::Env(_) => CliError::input(e.to_string()),
         _ => CliError::failure(e.to_string()),
     }

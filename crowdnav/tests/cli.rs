@@ -257,6 +257,10 @@ fn bad_tuning_override() {
     assert_one_line_error(&ours_case_0(&["--set", "a_mx=2"]), "cannot set `a_mx`");
     assert_bad_input(&ours_case_0(&["--set", "a_max"]), "NAME=VALUE");
     assert_bad_input(&ours_case_0(&["--set", "a_max=x"]), "not a number");
+    assert_one_line_error(
+        &ours_case_0(&["--set", "spread=-0.1"]),
+        "cannot set `spread`",
+    );
 }
 
 #[test]

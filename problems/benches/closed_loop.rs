@@ -1,7 +1,7 @@
 //! Closed-loop timing of the macro-generated double-integrator "Ours" controller
 //! (`problems::double_integrator::DiOurs`, N = 10, 5 walkers), driven through `OcpSolver` the way
 //! `mpc::MpcController` drives it: shift the warm start, write state, goal and predicted
-//! walkers, solve, apply the first input; on a failed solve brake and start the next solve cold
+//! walkers (with the prediction spread, `problems::prediction`), solve, apply the first input; on a failed solve brake and start the next solve cold
 //! (without the controller's stall escape, `problems::escape`: every step is one solve).
 //!
 //! Scenario (deterministic): CrowdNav-like circle crossing. The robot goes from (0, -4) to
@@ -20,7 +20,9 @@
 //! `GAMMA` (default 0.1), `VARIANTS` (comma-separated names, default all).
 
 use ocp_runtime::{OcpModel, OcpSolver, SolveStatus, SqpSettings};
+use problems::controller::Human;
 use problems::double_integrator::DiOurs;
+use problems::prediction::predict;
 use problems::registry::{self, Kind, Robot};
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -71,13 +73,18 @@ fn episode_crowd(rng: &mut Lcg) -> Vec<Walker> {
     crowd
 }
 
-/// Writes the state and the walkers' constant-velocity predictions over the horizon.
+/// Writes the state and the walkers' predictions over the horizon, as the controller predicts
+/// them (constant velocity, discs spreading at the registry's spread).
 fn load_step(s: &mut OcpSolver<DiOurs>, x: &[f64; 4], crowd: &[Walker], now: f64) {
     s.set_initial_state(x).expect("state");
     for k in 0..=s.layout().horizon {
-        let tk = now + k as f64 * DT;
         for (i, w) in crowd.iter().enumerate() {
-            let o = [w.pos[0] + tk * w.vel[0], w.pos[1] + tk * w.vel[1], w.radius];
+            let h = Human {
+                position: [w.pos[0] + now * w.vel[0], w.pos[1] + now * w.vel[1]],
+                velocity: w.vel,
+                radius: w.radius,
+            };
+            let o = predict(&h, k, DT, registry::PREDICTION_SPREAD);
             s.set_obstacle(k, i, &o).expect("obstacle");
         }
     }

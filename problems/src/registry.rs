@@ -65,6 +65,8 @@ pub enum RegistryError {
     GammaNotUsed(Kind),
     /// A tuning override names no parameter of the controller (or is not finite).
     BadOverride(String, f64),
+    /// The `spread` override is negative or not finite.
+    BadSpread(f64),
     /// The controller could not be set up.
     Setup(String),
 }
@@ -79,7 +81,10 @@ impl fmt::Display for RegistryError {
             RegistryError::BadGamma(None) => write!(f, "this controller needs a gamma in (0, 1]"),
             RegistryError::GammaNotUsed(k) => write!(f, "{} takes no gamma", k.name()),
             RegistryError::BadOverride(n, v) => {
-                write!(f, "cannot set `{n}` = {v}: not a tunable parameter of this controller, or not a valid value for it")
+                write!(f, "cannot set `{n}` = {v}: not a finite value of a tunable parameter of this controller")
+            }
+            RegistryError::BadSpread(v) => {
+                write!(f, "cannot set `spread` = {v}: must be finite and >= 0")
             }
             RegistryError::Setup(e) => write!(f, "{e}"),
         }
@@ -105,8 +110,9 @@ pub fn base_tuning(robot: Robot) -> Vec<ParamValue> {
 }
 
 /// The MPC robot's speed bound (m/s), below CrowdNav's preferred speed of 1 m/s: chosen on
-/// 300 training cases, where it gave both robots their best success at gamma 0.08 and a
-/// navigation time within 0.6 s of the paper's (`docs/controllers.md`).
+/// 300 training cases, where it gave both robots their best success at gamma 0.08 and, before
+/// the prediction spread, a navigation time within 0.6 s of the paper's; re-checked with the
+/// spread on 1000 training cases (`docs/controllers.md`).
 pub const SPEED_LIMIT: f64 = 0.8;
 /// Safety margin of MPC-DC (paper: epsilon = 0.2).
 pub const DC_MARGIN: f64 = 0.2;
@@ -133,7 +139,8 @@ pub const ETA: f64 = 1.0;
 /// (`docs/controllers.md`); the tuning override `spread` replaces it.
 pub const PREDICTION_SPREAD: f64 = 0.25;
 /// Exact-penalty weight `alpha` of the softened D-CBF, above the largest CBF multiplier of the
-/// hard problem that `estimate-alpha` finds over sampled states (about 4.1e3).
+/// hard problem that `estimate-alpha` finds over sampled states (about 4.1e3; its sampled
+/// problems have no prediction spread).
 pub const ALPHA: f64 = 5000.0;
 
 /// The full tuning of one controller: the robot's base plus the kind's safety parameters.
@@ -238,7 +245,7 @@ pub fn build_tuned(
     for (name, value) in overrides {
         if name == "spread" {
             if !(value.is_finite() && *value >= 0.0) {
-                return Err(RegistryError::BadOverride(name.clone(), *value));
+                return Err(RegistryError::BadSpread(*value));
             }
             spread = *value;
             continue;
@@ -331,7 +338,7 @@ mod tests {
         assert!(build(0.5).is_ok());
         for bad in [-0.1, f64::NAN, f64::INFINITY] {
             assert!(
-                matches!(build(bad), Err(RegistryError::BadOverride(ref n, _)) if n == "spread"),
+                matches!(build(bad), Err(RegistryError::BadSpread(_))),
                 "{bad}"
             );
         }

@@ -93,3 +93,32 @@ fn a_negative_or_non_finite_spread_is_refused() {
         );
     }
 }
+
+/// The registry's controllers predict with [`registry::PREDICTION_SPREAD`] unless `spread` is
+/// overridden: the default and an explicit override to that value act alike, and no spread
+/// acts otherwise.
+#[test]
+fn the_registry_builds_its_controllers_with_the_spread() {
+    let (robot, humans) = scene();
+    let obs = Observation {
+        robot,
+        goal: [0.0, 8.0],
+        humans: &humans,
+        time_step: DT,
+    };
+    let first_input = |overrides: &[(String, f64)]| {
+        let mut c = registry::build_tuned(
+            Robot::DoubleIntegrator,
+            Kind::MpcDc,
+            None,
+            overrides,
+            registry::settings(),
+        )
+        .expect("controller");
+        c.act(&obs).action
+    };
+    let spread = |v: f64| vec![("spread".to_string(), v)];
+    let default = first_input(&[]);
+    assert_eq!(default, first_input(&spread(registry::PREDICTION_SPREAD)));
+    assert_ne!(default, first_input(&spread(0.0)));
+}

@@ -310,8 +310,9 @@ fn multistart_option_reaches_the_controllers() {
         };
         (line("outcome"), line("solver failures"))
     };
-    // Case 2 (humans predicted with their own radii): with one start per solve, MPC-DC declares three steps infeasible, brakes and is
-    // hit; restarting before each verdict finds a plan at every step.
+    // Case 2 (humans predicted with their own radii): with one start per solve, MPC-DC
+    // declares three steps infeasible, brakes and is hit; restarting before each verdict finds
+    // a plan at every step.
     let one = (
         "outcome collision".to_string(),
         "solver failures 3".to_string(),

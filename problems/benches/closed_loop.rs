@@ -1,8 +1,9 @@
 //! Closed-loop timing of the macro-generated double-integrator "Ours" controller
 //! (`problems::double_integrator::DiOurs`, N = 10, 5 walkers), driven through `OcpSolver` the way
 //! `mpc::MpcController` drives it: shift the warm start, write state, goal and predicted
-//! walkers (with the prediction spread, `problems::prediction`), solve, apply the first input; on a failed solve brake and start the next solve cold
-//! (without the controller's stall escape, `problems::escape`: every step is one solve).
+//! walkers (with the prediction spread, `problems::prediction`), solve, apply the first input;
+//! on a failed solve brake and start the next solve cold (without the controller's stall
+//! escape, `problems::escape`: every step is one solve).
 //!
 //! Scenario (deterministic): CrowdNav-like circle crossing. The robot goes from (0, -4) to
 //! (0, 4); five walkers start on the circle of radius 4 (with noise) and walk at constant

@@ -25,28 +25,34 @@ fn controller(spread: f64) -> Result<MpcController<DiMpcDc>, SetupError> {
     .with_prediction_spread(spread)
 }
 
-/// A robot driving north at 0.8 m/s toward its goal, and a human walking east at 1 m/s who
-/// crosses its path 1.6 m ahead in 2 s (the end of the horizon); four more parked far away.
-fn scene() -> (RobotState, Vec<Human>) {
-    let robot = RobotState {
-        position: [0.0, 0.0],
-        velocity: [0.0, 0.8],
-        heading: std::f64::consts::FRAC_PI_2,
-        speed: 0.8,
-        radius: 0.3,
-        v_pref: 1.0,
-    };
+/// A human walking east at 1 m/s who crosses the robot's path 1.6 m ahead in 2 s (the end of
+/// the horizon), first, and four more parked far away.
+fn humans() -> Vec<Human> {
     let walker = Human {
         position: [-2.0, 1.6],
         velocity: [1.0, 0.0],
         radius: 0.3,
     };
-    (
-        robot,
-        std::iter::once(walker)
-            .chain(common::far_humans(4))
-            .collect(),
-    )
+    std::iter::once(walker)
+        .chain(common::far_humans(4))
+        .collect()
+}
+
+/// The robot at the origin driving north at 0.8 m/s toward its goal 8 m ahead, among `humans`.
+fn observation(humans: &[Human]) -> Observation<'_> {
+    Observation {
+        robot: RobotState {
+            position: [0.0, 0.0],
+            velocity: [0.0, 0.8],
+            heading: std::f64::consts::FRAC_PI_2,
+            speed: 0.8,
+            radius: 0.3,
+            v_pref: 1.0,
+        },
+        goal: [0.0, 8.0],
+        humans,
+        time_step: DT,
+    }
 }
 
 /// The smallest clearance of the planned states `k = 1..N` from the walker's disc spread by
@@ -64,13 +70,8 @@ fn clearance_from_spread_disc(c: &MpcController<DiMpcDc>, walker: &Human) -> f64
 
 #[test]
 fn the_plan_keeps_out_of_the_spread_disc_only_with_the_spread() {
-    let (robot, humans) = scene();
-    let obs = Observation {
-        robot,
-        goal: [0.0, 8.0],
-        humans: &humans,
-        time_step: DT,
-    };
+    let humans = humans();
+    let obs = observation(&humans);
     let mut with = controller(SPREAD).expect("controller");
     let d = with.act(&obs);
     assert!(!d.solver_failed, "{d:?}");
@@ -99,13 +100,8 @@ fn a_negative_or_non_finite_spread_is_refused() {
 /// acts otherwise.
 #[test]
 fn the_registry_builds_its_controllers_with_the_spread() {
-    let (robot, humans) = scene();
-    let obs = Observation {
-        robot,
-        goal: [0.0, 8.0],
-        humans: &humans,
-        time_step: DT,
-    };
+    let humans = humans();
+    let obs = observation(&humans);
     let first_input = |overrides: &[(String, f64)]| {
         let mut c = registry::build_tuned(
             Robot::DoubleIntegrator,

@@ -83,7 +83,8 @@ impl ControllerKind {
     }
 
     /// A fresh instance for `robot` (gamma only where [`Self::uses_gamma`]), with the MPC
-    /// tuning `overrides` and solver `settings` (both ignored by ORCA).
+    /// tuning `overrides` and solver `settings` as the kind runs them
+    /// (`registry::settings_for_kind`; both ignored by ORCA).
     pub fn build(
         self,
         robot: Robot,
@@ -96,8 +97,11 @@ impl ControllerKind {
         }
         match self {
             ControllerKind::Orca => Ok(Box::new(OrcaPolicy::new())),
-            ControllerKind::Mpc(k) => registry::build_tuned(robot, k, gamma, overrides, settings)
-                .map_err(ControllerError::Registry),
+            ControllerKind::Mpc(k) => {
+                let settings = registry::settings_for_kind(k, settings);
+                registry::build_tuned(robot, k, gamma, overrides, settings)
+                    .map_err(ControllerError::Registry)
+            }
         }
     }
 }

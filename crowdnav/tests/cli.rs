@@ -410,3 +410,23 @@ fn trajectory_marks_the_steps_whose_solve_failed() {
     assert_eq!(marked, failures, "{csv}");
     assert!(csv.lines().nth(1).expect("initial state").ends_with(",0"));
 }
+
+#[test]
+fn a_softened_controller_is_not_cut_short_by_the_iteration_limit() {
+    // Case 85, SCMPC-CBF at gamma 0.08: with the runtime's 50 SQP iterations one solve of
+    // this episode stops 1e-6 to 5e-5 outside the speed limit and counts as a failure; the
+    // softened controllers' limit (`registry::SOFT_ITERATION_LIMIT`) lets it converge.
+    let out = crowdnav(&[
+        "run",
+        "--controller",
+        "SCMPC-CBF",
+        "--gamma",
+        "0.08",
+        "--case",
+        "85",
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(text.contains("outcome success"), "{text}");
+    assert!(text.contains("solver failures 0"), "{text}");
+}

@@ -236,27 +236,30 @@ fn pct(sorted: &[Duration], q: f64) -> f64 {
 
 fn variants() -> Vec<(&'static str, SqpSettings)> {
     let b = SqpSettings::builder;
+    // "registry::settings()" below: the closed-loop settings as "Ours" runs them, with the
+    // softened controllers' iteration limit (`registry::settings_for_kind`).
+    let closed = registry::settings_for_kind(Kind::Ours, registry::settings());
     // The closed-loop settings with another active-set guess (`None`: every QP to Clarabel).
     let guess = |k| SqpSettings {
         qp_active_set_guess: k,
-        ..registry::settings()
+        ..closed
     };
     let mut v = vec![
         ("defaults", SqpSettings::default()),
-        ("registry::settings()", registry::settings()),
+        ("registry::settings()", closed),
         ("qp_tol 1e-7", b().qp_tol(1e-7).build().unwrap()),
         (
             "registry::settings() max_iter 3",
             SqpSettings {
                 max_iter: 3,
-                ..registry::settings()
+                ..closed
             },
         ),
         (
             "registry::settings() max_iter 5",
             SqpSettings {
                 max_iter: 5,
-                ..registry::settings()
+                ..closed
             },
         ),
         (
@@ -278,7 +281,7 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
             "registry::settings() step 0.99",
             SqpSettings {
                 qp_max_step_fraction: 0.99,
-                ..registry::settings()
+                ..closed
             },
         ),
         (

@@ -212,13 +212,40 @@ pub fn settings_for(mode: SqpMode) -> SqpSettings {
     SqpSettings { mode, ..settings() }
 }
 
-/// Builds the MPC controller `kind` for `robot`, with CBF decay rate `gamma` where it has one.
+/// The SQP iteration limit of the softened controllers (SCMPC-CBF and Ours), against the
+/// runtime's 50 for the hard ones.
+///
+/// A softened problem is always feasible, so a solve stopped by the limit is only cut short.
+/// With 50, 9 of SCMPC-CBF's 1500 double-integrator episodes of Table I met such a solve
+/// (each 1e-6 to 5e-5 outside the speed limit, a solver failure); with 100, 2 remained (the
+/// changed trajectories meet others); with 200, none on Table I, Table II or 300 training
+/// cases, no episode's outcome changed, and the longest step of a softened controller rose
+/// from 38 to 64 ms (unicycle Ours), within the 200 ms control period (`docs/results.md`).
+/// The hard controllers keep 50: there a long solve mostly ends in an infeasibility
+/// verdict, and 100 doubled MPC-D-CBF's longest step to 181 ms.
+pub const SOFT_ITERATION_LIMIT: usize = 200;
+
+/// `settings` as controller `kind` runs them: for the softened kinds (SCMPC-CBF, Ours) with the
+/// iteration limit [`SOFT_ITERATION_LIMIT`], for the others unchanged. One real-time
+/// iteration per step ([`SqpMode::Rti`]) is unaffected.
+pub fn settings_for_kind(kind: Kind, settings: SqpSettings) -> SqpSettings {
+    match kind {
+        Kind::ScmpcCbf | Kind::Ours => SqpSettings {
+            max_iter: SOFT_ITERATION_LIMIT,
+            ..settings
+        },
+        Kind::MpcDc | Kind::MpcDcbf => settings,
+    }
+}
+
+/// Builds the MPC controller `kind` for `robot`, with CBF decay rate `gamma` where it has one,
+/// and the closed-loop settings ([`settings`] through [`settings_for_kind`]).
 pub fn build(
     robot: Robot,
     kind: Kind,
     gamma: Option<f64>,
 ) -> Result<Box<dyn Controller>, RegistryError> {
-    build_tuned(robot, kind, gamma, &[], settings())
+    build_tuned(robot, kind, gamma, &[], settings_for_kind(kind, settings()))
 }
 
 /// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...).
@@ -321,6 +348,31 @@ mod tests {
             },
             s
         );
+    }
+
+    #[test]
+    fn only_the_softened_kinds_get_the_longer_iteration_limit() {
+        let base = settings();
+        assert!(base.max_iter < SOFT_ITERATION_LIMIT);
+        for kind in Kind::ALL {
+            let s = settings_for_kind(kind, settings_for(SqpMode::Rti));
+            assert_eq!(s.mode, SqpMode::Rti);
+            let s = settings_for_kind(kind, base);
+            let soft = matches!(kind, Kind::ScmpcCbf | Kind::Ours);
+            let want = if soft {
+                SOFT_ITERATION_LIMIT
+            } else {
+                base.max_iter
+            };
+            assert_eq!(s.max_iter, want, "{}", kind.name());
+            assert_eq!(
+                SqpSettings {
+                    max_iter: base.max_iter,
+                    ..s
+                },
+                base
+            );
+        }
     }
 
     #[test]

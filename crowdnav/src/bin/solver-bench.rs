@@ -194,7 +194,8 @@ fn closed_loop<M: OcpModel + Default>(
 ) -> Vec<Instance> {
     let gamma = kind.uses_gamma().then_some(gamma);
     let tuning = registry::tuning(robot, kind, gamma).expect("tuning");
-    let mut solver = OcpSolver::new(M::default(), registry::settings()).expect("solver");
+    let settings = registry::settings_for_kind(kind, registry::settings());
+    let mut solver = OcpSolver::new(M::default(), settings).expect("solver");
     let mut helper = OcpNlp::new(M::default()).expect("model");
     let lay = solver.layout();
     let index = |n: &str| lay.params.iter().position(|p| *p == n).expect("parameter");
@@ -293,8 +294,8 @@ struct Timed<M: OcpModel> {
 }
 
 impl<M: OcpModel + Default> Timed<M> {
-    fn new() -> Self {
-        let full = registry::settings();
+    fn new(kind: Kind) -> Self {
+        let full = registry::settings_for_kind(kind, registry::settings());
         let rti = SqpSettings {
             mode: SqpMode::Rti,
             ..full
@@ -429,16 +430,16 @@ fn main() {
         .map(|s| (0..all.len()).filter(|&i| all[i].spec == *s).collect())
         .collect();
     let mut di = (
-        Timed::<DiMpcDc>::new(),
-        Timed::<DiMpcDcbf>::new(),
-        Timed::<DiScmpcCbf>::new(),
-        Timed::<DiOurs>::new(),
+        Timed::<DiMpcDc>::new(Kind::MpcDc),
+        Timed::<DiMpcDcbf>::new(Kind::MpcDcbf),
+        Timed::<DiScmpcCbf>::new(Kind::ScmpcCbf),
+        Timed::<DiOurs>::new(Kind::Ours),
     );
     let mut uni = (
-        Timed::<UniMpcDc>::new(),
-        Timed::<UniMpcDcbf>::new(),
-        Timed::<UniScmpcCbf>::new(),
-        Timed::<UniOurs>::new(),
+        Timed::<UniMpcDc>::new(Kind::MpcDc),
+        Timed::<UniMpcDcbf>::new(Kind::MpcDcbf),
+        Timed::<UniScmpcCbf>::new(Kind::ScmpcCbf),
+        Timed::<UniOurs>::new(Kind::Ours),
     );
     for rep in 0..args.repeat {
         for (spec, idx) in specs.iter().zip(&by_spec) {
@@ -539,6 +540,7 @@ fn main() {
             "repeat": args.repeat,
             "gamma": args.gamma,
             "settings": format!("{settings:?}"),
+            "soft_iteration_limit": registry::SOFT_ITERATION_LIMIT,
             "timer": "std::time::Instant around OcpSolver::solve()",
             "instances": timings,
         }),

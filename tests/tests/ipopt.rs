@@ -335,13 +335,12 @@ fn main() {
         .min(names.len());
     std::thread::scope(|sc| {
         for _ in 0..workers {
-            sc.spawn(|| loop {
-                let Some(&spec) = names.get(next.fetch_add(1, Ordering::SeqCst)) else {
-                    break;
-                };
-                let sum = specs::dispatch(spec, Run);
-                println!("{}", sum.line());
-                done.lock().unwrap().push(sum);
+            sc.spawn(|| {
+                while let Some(&spec) = names.get(next.fetch_add(1, Ordering::SeqCst)) {
+                    let sum = specs::dispatch(spec, Run);
+                    println!("{}", sum.line());
+                    done.lock().unwrap().push(sum);
+                }
             });
         }
     });

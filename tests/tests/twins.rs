@@ -129,11 +129,13 @@ fn by_name(values: &[f64], from: &[&str], to: &[String]) -> Vec<f64> {
 struct Report {
     worst: BTreeMap<(String, &'static str), Worst>,
     missing: BTreeSet<String>,
+    /// Index of the point being compared, for the messages.
+    point: usize,
 }
 
 impl Report {
     /// Compares dense `ours` against dense `theirs` (column-major, `nrows` rows) over the entries
-    /// selected by `keep(row, col)`.
+    /// selected by `keep(row, col)`, at the current point.
     fn dense(
         &mut self,
         t: &Twin,
@@ -142,8 +144,8 @@ impl Report {
         theirs: &[f64],
         nrows: usize,
         keep: fn(usize, usize) -> bool,
-        point: usize,
     ) {
+        let point = self.point;
         assert_eq!(ours.len(), theirs.len(), "{}: {what} size", t.name);
         let w = self.worst.entry((t.name.clone(), what)).or_default();
         for (k, (&a, &b)) in ours.iter().zip(theirs).enumerate() {
@@ -207,7 +209,8 @@ fn compare(
     t.jac.eval(&c_args, &mut [&mut cjac]);
     let [x, u, p, o] = c_args;
     t.hess.eval(&[x, u, p, o, &w[..no]], &mut [&mut ches]);
-    rep.dense(t, "value", &val, &cval, no, all, point);
+    rep.point = point;
+    rep.dense(t, "value", &val, &cval, no, all);
     rep.dense(
         t,
         "jacobian",
@@ -215,22 +218,13 @@ fn compare(
         &cjac,
         no,
         all,
-        point,
     );
-    rep.dense(
-        t,
-        "hessian",
-        &scatter(&info.hessian, &hes),
-        &ches,
-        n,
-        lower,
-        point,
-    );
+    rep.dense(t, "hessian", &scatter(&info.hessian, &hes), &ches, n, lower);
     rep.missing(t, "jacobian", &info.jacobian, &cjac, all);
     rep.missing(t, "hessian", &info.hessian, &ches, lower);
     let (mut v2, mut j2) = (vec![0.0; no], vec![0.0; info.jacobian.nnz()]);
     model.value_jacobian(t.f, a, &mut v2, &mut j2);
-    rep.dense(t, "value (value_jacobian)", &v2, &cval, no, all, point);
+    rep.dense(t, "value (value_jacobian)", &v2, &cval, no, all);
     rep.dense(
         t,
         "jacobian (value_jacobian)",
@@ -238,7 +232,6 @@ fn compare(
         &cjac,
         no,
         all,
-        point,
     );
 }
 

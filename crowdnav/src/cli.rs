@@ -57,6 +57,8 @@ pub enum Command {
     Plot(PlotArgs),
     /// Write a self-contained HTML animation of one case.
     Animate(AnimateArgs),
+    /// Compare the rows of a table case for case along the paper's order of success.
+    Compare(CompareArgs),
 }
 
 /// The robot model.
@@ -227,6 +229,13 @@ pub struct TableArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+}
+
+/// `crowdnav compare`.
+#[derive(Debug, Clone, Args)]
+pub struct CompareArgs {
+    /// A `cases.jsonl` written by `crowdnav table`, or the directory holding it.
+    pub cases: PathBuf,
 }
 
 /// `crowdnav run`.

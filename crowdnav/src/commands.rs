@@ -1,6 +1,6 @@
 //! The `crowdnav` subcommands.
 
-use crate::cli::{self, CliError, Command, EnvArgs, RunArgs, TableArgs};
+use crate::cli::{self, CliError, Command, CompareArgs, EnvArgs, RunArgs, TableArgs};
 use crate::controllers::{ControllerError, ControllerKind};
 use crate::output;
 use crate::report;
@@ -36,6 +36,7 @@ pub fn dispatch(command: Command) -> Result<(), CliError> {
         Command::Run(a) => run_cmd(&a),
         Command::Plot(a) => crate::plot::plot_cmd(&a),
         Command::Animate(a) => crate::animate::animate_cmd(&a),
+        Command::Compare(a) => compare_cmd(&a),
     }
 }
 
@@ -94,6 +95,32 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
             .to_possible_value()
             .map_or_else(String::new, |v| v.get_name().to_owned()),
         out.display()
+    );
+    Ok(())
+}
+
+fn compare_cmd(a: &CompareArgs) -> Result<(), CliError> {
+    let path = if a.cases.is_dir() {
+        a.cases.join("cases.jsonl")
+    } else {
+        a.cases.clone()
+    };
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
+    let rows = crate::paired::read_rows(&text)
+        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    let pairs = crate::paired::paper_pairs(&rows);
+    if pairs.is_empty() {
+        let names: Vec<String> = rows.iter().map(|r| r.key.label()).collect();
+        return Err(CliError::input(format!(
+            "{}: no two rows to compare along the paper's order (rows: {})",
+            path.display(),
+            names.join(", ")
+        )));
+    }
+    print!("{}", crate::paired::format_pairs(&pairs));
+    println!(
+        "A only / B only: cases one row won and the other did not; p: two-sided exact McNemar test"
     );
     Ok(())
 }

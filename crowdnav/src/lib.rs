@@ -14,6 +14,7 @@ pub mod metrics;
 pub mod orca;
 pub mod orca_policy;
 pub mod output;
+pub mod paired;
 pub mod plot;
 pub mod raster;
 pub mod report;

@@ -430,3 +430,93 @@ fn a_softened_controller_is_not_cut_short_by_the_iteration_limit() {
     assert!(text.contains("outcome success"), "{text}");
     assert!(text.contains("solver failures 0"), "{text}");
 }
+
+#[test]
+fn compare_counts_the_cases_only_one_row_won() {
+    let dir = scratch("compare");
+    let out = crowdnav(&[
+        "table",
+        "--controllers",
+        "ORCA,MPC-DC",
+        "--cases",
+        "12",
+        "--no-progress",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The split counted here from the records, independently of the command.
+    let text = std::fs::read_to_string(dir.join("cases.jsonl")).expect("cases.jsonl");
+    let mut won = std::collections::BTreeMap::new();
+    for line in text.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).expect("json");
+        let key = (
+            v["controller"].as_str().expect("name").to_string(),
+            v["case"].as_u64(),
+        );
+        won.insert(key, v["outcome"] == "success");
+    }
+    let (mut dc_only, mut orca_only) = (0, 0);
+    for case in 0..12u64 {
+        let dc = won[&("MPC-DC".to_string(), Some(case))];
+        let orca = won[&("ORCA".to_string(), Some(case))];
+        dc_only += usize::from(dc && !orca);
+        orca_only += usize::from(orca && !dc);
+    }
+    assert!(
+        dc_only + orca_only > 0,
+        "the two rows differ somewhere in 12 cases"
+    );
+
+    let out = crowdnav(&["compare", dir.to_str().expect("utf-8")]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("MPC-DC"))
+        .unwrap_or_else(|| panic!("no MPC-DC line: {stdout}"));
+    let fields: Vec<&str> = row.split_whitespace().collect();
+    // A, B, cases, S(A), S(B), A only, B only, p
+    assert_eq!(fields[1], "ORCA", "{row}");
+    assert_eq!(fields[2], "12", "{row}");
+    assert_eq!(fields[5], dc_only.to_string(), "{row}");
+    assert_eq!(fields[6], orca_only.to_string(), "{row}");
+    let p: f64 = fields[7].parse().expect("p");
+    assert!((0.0..=1.0).contains(&p), "{row}");
+}
+
+#[test]
+fn compare_refuses_what_it_cannot_read() {
+    let dir = scratch("compare-bad");
+    assert_bad_input(
+        &[
+            "compare",
+            dir.join("missing.jsonl").to_str().expect("utf-8"),
+        ],
+        "cannot read",
+    );
+    let bad = dir.join("bad.jsonl");
+    std::fs::write(
+        &bad,
+        "{\"controller\":\"ORCA\",\"gamma\":null,\"case\":0,\"outcome\":\"success\"}\n{oops\n",
+    )
+    .expect("write");
+    assert_one_line_error(&["compare", bad.to_str().expect("utf-8")], "line 2");
+    let lone = dir.join("lone.jsonl");
+    std::fs::write(
+        &lone,
+        "{\"controller\":\"ORCA\",\"gamma\":null,\"case\":0,\"outcome\":\"success\"}\n",
+    )
+    .expect("write");
+    assert_one_line_error(&["compare", lone.to_str().expect("utf-8")], "no two rows");
+}

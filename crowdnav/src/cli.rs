@@ -374,6 +374,14 @@ pub fn controllers(list: Option<&str>, robot: Robot) -> Result<Vec<ControllerKin
     if kinds.is_empty() {
         return Err(CliError::input("--controllers lists no controller"));
     }
+    for (i, k) in kinds.iter().enumerate() {
+        if kinds[..i].contains(k) {
+            return Err(CliError::input(format!(
+                "--controllers lists {} twice",
+                k.name()
+            )));
+        }
+    }
     Ok(kinds)
 }
 
@@ -388,7 +396,11 @@ pub fn gammas(list: Option<&str>) -> Result<Vec<f64>, CliError> {
             .trim()
             .parse()
             .map_err(|_| CliError::input(format!("--gammas: '{item}' is not a number")))?;
-        out.push(gamma(g)?);
+        let g = gamma(g)?;
+        if out.contains(&g) {
+            return Err(CliError::input(format!("--gammas lists {g} twice")));
+        }
+        out.push(g);
     }
     if out.is_empty() {
         return Err(CliError::input("--gammas lists no value"));

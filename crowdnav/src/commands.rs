@@ -109,18 +109,22 @@ fn compare_cmd(a: &CompareArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
     let rows = crate::paired::read_rows(&text)
         .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
-    let pairs = crate::paired::paper_pairs(&rows);
-    if pairs.is_empty() {
-        let names: Vec<String> = rows.iter().map(|r| r.key.label()).collect();
+    let cmp = crate::paired::paper_pairs(&rows);
+    if cmp.pairs.is_empty() {
+        let names: Vec<String> = rows
+            .iter()
+            .map(|r| format!("{:?}", r.key.label()))
+            .collect();
         return Err(CliError::input(format!(
             "{}: no two rows to compare along the paper's order (rows: {})",
             path.display(),
             names.join(", ")
         )));
     }
-    print!("{}", crate::paired::format_pairs(&pairs));
+    print!("{}", crate::paired::format_pairs(&cmp));
     println!(
-        "A only / B only: cases one row won and the other did not; p: two-sided exact McNemar test"
+        "cases: those both rows ran; A only / B only: cases one row won and the other did not; \
+         p: two-sided exact McNemar test"
     );
     Ok(())
 }

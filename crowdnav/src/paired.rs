@@ -9,7 +9,7 @@
 
 use crate::episode::EpisodeOutcome;
 use serde::Deserialize;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 /// One row of a table: controller name and gamma (`None` where the controller has none).
 #[derive(Clone, Debug, PartialEq)]
@@ -21,19 +21,18 @@ pub struct RowKey {
 }
 
 impl RowKey {
-    fn matches(&self, controller: &str, gamma: Option<f64>) -> bool {
-        self.controller.eq_ignore_ascii_case(controller)
-            && match (self.gamma, gamma) {
-                (None, None) => true,
-                (Some(a), Some(b)) => (a - b).abs() < 1e-9,
-                _ => false,
-            }
-    }
-
-    /// `Ours 0.08`, or the name alone where there is no gamma.
+    /// `Ours 0.08`, or the name alone where there is no gamma. Two decimals as the table
+    /// prints them where they give the gamma exactly, all its digits otherwise.
     pub fn label(&self) -> String {
         match self.gamma {
-            Some(g) => format!("{} {g:.2}", self.controller),
+            Some(g) => {
+                let short = format!("{g:.2}");
+                if short.parse::<f64>() == Ok(g) {
+                    format!("{} {short}", self.controller)
+                } else {
+                    format!("{} {g}", self.controller)
+                }
+            }
             None => self.controller.clone(),
         }
     }
@@ -61,8 +60,15 @@ pub struct Paired {
     pub only_a: usize,
     /// Cases `b` won and `a` did not.
     pub only_b: usize,
-    /// Two-sided exact McNemar p-value of the split `only_a` : `only_b`.
-    pub p_value: f64,
+    /// `log10` of the two-sided exact McNemar p-value of the split `only_a` : `only_b`.
+    pub log10_p: f64,
+}
+
+impl Paired {
+    /// The p-value itself (0 where it is below `f64`'s range; see `log10_p`).
+    pub fn p_value(&self) -> f64 {
+        10f64.powf(self.log10_p)
+    }
 }
 
 /// Compares row `a` with row `b` case for case.
@@ -84,26 +90,34 @@ pub fn compare(a: &RowOutcomes, b: &RowOutcomes) -> Paired {
         successes_b: sb,
         only_a,
         only_b,
-        p_value: mcnemar_exact(only_a, only_b),
+        log10_p: mcnemar_exact_log10(only_a, only_b),
     }
 }
 
 /// Two-sided exact McNemar p-value for `b` and `c` discordant pairs:
 /// `min(1, 2 P(X <= min(b, c)))` with `X ~ Binomial(b + c, 1/2)`; 1 when there are none.
+/// Below about 1e-308 it is 0 in `f64`; [`mcnemar_exact_log10`] keeps its exponent.
 pub fn mcnemar_exact(b: usize, c: usize) -> f64 {
+    10f64.powf(mcnemar_exact_log10(b, c))
+}
+
+/// `log10` of [`mcnemar_exact`], computed in log space so that no split underflows.
+pub fn mcnemar_exact_log10(b: usize, c: usize) -> f64 {
     let n = b + c;
     let k = b.min(c);
-    // log C(n, j) - n log 2, summed in probability space from j = 0 to k.
+    // ln of the terms C(n, j) / 2^n, j = 0..=k; they grow with j, so the last is the largest.
     let ln_half_n = -(n as f64) * std::f64::consts::LN_2;
+    let mut ln_terms = Vec::with_capacity(k + 1);
     let mut ln_binom = 0.0f64;
-    let mut tail = 0.0f64;
     for j in 0..=k {
         if j > 0 {
             ln_binom += ((n - j + 1) as f64).ln() - (j as f64).ln();
         }
-        tail += (ln_binom + ln_half_n).exp();
+        ln_terms.push(ln_binom + ln_half_n);
     }
-    (2.0 * tail).min(1.0)
+    let top = ln_terms[k];
+    let ln_tail = top + ln_terms.iter().map(|t| (t - top).exp()).sum::<f64>().ln();
+    ((std::f64::consts::LN_2 + ln_tail) / std::f64::consts::LN_10).min(0.0)
 }
 
 /// Why `cases.jsonl` could not be read.
@@ -118,7 +132,7 @@ pub enum ReadError {
         message: String,
     },
     /// The same row and case appear twice.
-    #[error("line {line}: case {case} of {row} appears twice")]
+    #[error("line {line}: case {case} of {row:?} appears twice")]
     Duplicate {
         /// 1-based line number of the second one.
         line: usize,
@@ -140,9 +154,21 @@ struct Line {
     outcome: String,
 }
 
+/// serde_json's message without its own "at line L column C", which counts within one line.
+fn json_message(e: &serde_json::Error) -> String {
+    let text = e.to_string();
+    let text = text
+        .rfind(" at line ")
+        .map_or(text.as_str(), |i| &text[..i]);
+    format!("{text} (column {})", e.column())
+}
+
 /// Reads the rows of a `cases.jsonl` text, in the order they first appear.
 pub fn read_rows(text: &str) -> Result<Vec<RowOutcomes>, ReadError> {
     let mut rows: Vec<RowOutcomes> = Vec::new();
+    // (controller in lower case, gamma's bits) -> index into `rows`; `table` writes each gamma
+    // as the shortest text that reads back to the same f64, so equal rows have equal bits.
+    let mut index: HashMap<(String, Option<u64>), usize> = HashMap::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
         if raw.trim().is_empty() {
@@ -150,7 +176,7 @@ pub fn read_rows(text: &str) -> Result<Vec<RowOutcomes>, ReadError> {
         }
         let rec: Line = serde_json::from_str(raw).map_err(|e| ReadError::Line {
             line,
-            message: e.to_string(),
+            message: json_message(&e),
         })?;
         let success = match rec.outcome.as_str() {
             s if s == EpisodeOutcome::Success.as_str() => true,
@@ -162,26 +188,21 @@ pub fn read_rows(text: &str) -> Result<Vec<RowOutcomes>, ReadError> {
             other => {
                 return Err(ReadError::Line {
                     line,
-                    message: format!("unknown outcome '{other}'"),
+                    message: format!("unknown outcome {other:?}"),
                 })
             }
         };
-        let idx = match rows
-            .iter()
-            .position(|r| r.key.matches(&rec.controller, rec.gamma))
-        {
-            Some(idx) => idx,
-            None => {
-                rows.push(RowOutcomes {
-                    key: RowKey {
-                        controller: rec.controller,
-                        gamma: rec.gamma,
-                    },
-                    success: BTreeMap::new(),
-                });
-                rows.len() - 1
-            }
-        };
+        let key = (rec.controller.to_lowercase(), rec.gamma.map(f64::to_bits));
+        let idx = *index.entry(key).or_insert_with(|| {
+            rows.push(RowOutcomes {
+                key: RowKey {
+                    controller: rec.controller,
+                    gamma: rec.gamma,
+                },
+                success: BTreeMap::new(),
+            });
+            rows.len() - 1
+        });
         let row = &mut rows[idx];
         if row.success.insert(rec.case, success).is_some() {
             return Err(ReadError::Duplicate {
@@ -197,51 +218,78 @@ pub fn read_rows(text: &str) -> Result<Vec<RowOutcomes>, ReadError> {
     Ok(rows)
 }
 
-/// The paper's claimed order of success, best first: each controller against the next.
-/// Rows with a gamma are compared at the same gamma; MPC-D-CBF at every gamma against MPC-DC,
-/// and MPC-DC against ORCA.
+/// The paper's claimed order of success, best first.
 pub const PAPER_ORDER: [&str; 5] = ["Ours", "SCMPC-CBF", "MPC-D-CBF", "MPC-DC", "ORCA"];
 
-/// The pairs of `rows` along [`PAPER_ORDER`]: `(better, worse)` as the paper claims.
-pub fn paper_pairs(rows: &[RowOutcomes]) -> Vec<(&RowOutcomes, &RowOutcomes)> {
-    let mut pairs = Vec::new();
-    for w in PAPER_ORDER.windows(2) {
+/// The rows of a file set against each other along [`PAPER_ORDER`].
+#[derive(Debug)]
+pub struct Comparison<'a> {
+    /// `(better, worse)` as the paper claims, with at least one case in common.
+    pub pairs: Vec<(&'a RowOutcomes, &'a RowOutcomes)>,
+    /// Pairs left out because the two rows ran no case in common.
+    pub disjoint: Vec<(&'a RowOutcomes, &'a RowOutcomes)>,
+    /// Rows whose controller is not in the paper's order.
+    pub unknown: Vec<&'a RowOutcomes>,
+}
+
+fn order_of(row: &RowOutcomes) -> Option<usize> {
+    PAPER_ORDER
+        .iter()
+        .position(|c| c.eq_ignore_ascii_case(&row.key.controller))
+}
+
+/// Each row against the rows of the next controller down [`PAPER_ORDER`] that the file holds:
+/// at the same gamma where both have one; a row with a gamma against one without (MPC-D-CBF
+/// against MPC-DC); two rows without (MPC-DC against ORCA).
+pub fn paper_pairs(rows: &[RowOutcomes]) -> Comparison<'_> {
+    let mut out = Comparison {
+        pairs: Vec::new(),
+        disjoint: Vec::new(),
+        unknown: rows.iter().filter(|r| order_of(r).is_none()).collect(),
+    };
+    let present: Vec<usize> = (0..PAPER_ORDER.len())
+        .filter(|&i| rows.iter().any(|r| order_of(r) == Some(i)))
+        .collect();
+    for w in present.windows(2) {
         let (hi, lo) = (w[0], w[1]);
-        for a in rows
-            .iter()
-            .filter(|r| r.key.controller.eq_ignore_ascii_case(hi))
-        {
-            for b in rows
-                .iter()
-                .filter(|r| r.key.controller.eq_ignore_ascii_case(lo))
-            {
-                let same_gamma = match (a.key.gamma, b.key.gamma) {
-                    (Some(x), Some(y)) => (x - y).abs() < 1e-9,
-                    // A row with a gamma against one without (MPC-D-CBF against MPC-DC), or
-                    // two without (MPC-DC against ORCA).
+        for a in rows.iter().filter(|r| order_of(r) == Some(hi)) {
+            for b in rows.iter().filter(|r| order_of(r) == Some(lo)) {
+                let paired = match (a.key.gamma, b.key.gamma) {
+                    (Some(x), Some(y)) => x.to_bits() == y.to_bits(),
                     (_, None) => true,
                     (None, Some(_)) => false,
                 };
-                if same_gamma {
-                    pairs.push((a, b));
+                if !paired {
+                    continue;
+                }
+                if b.success.keys().any(|c| a.success.contains_key(c)) {
+                    out.pairs.push((a, b));
+                } else {
+                    out.disjoint.push((a, b));
                 }
             }
         }
     }
-    pairs
+    out
 }
 
-/// Three decimals, or two significant digits below 0.001.
-fn p_text(p: f64) -> String {
-    if p < 1e-3 {
-        format!("{p:.1e}")
-    } else {
-        format!("{p:.3}")
+/// A p-value from its `log10`: three decimals, or two significant digits and an exponent
+/// below 0.001 (which `f64` could not hold below 1e-308).
+pub fn p_text(log10_p: f64) -> String {
+    if log10_p >= -3.0 {
+        return format!("{:.3}", 10f64.powf(log10_p));
     }
+    let mut exponent = log10_p.floor();
+    let mut mantissa = 10f64.powf(log10_p - exponent);
+    if format!("{mantissa:.1}") == "10.0" {
+        mantissa = 1.0;
+        exponent += 1.0;
+    }
+    format!("{mantissa:.1}e{exponent}")
 }
 
-/// The comparison table: one line per pair.
-pub fn format_pairs(pairs: &[(&RowOutcomes, &RowOutcomes)]) -> String {
+/// The comparison table: one line per pair, then what was left out.
+pub fn format_pairs(cmp: &Comparison<'_>) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     let _ = writeln!(
@@ -249,15 +297,10 @@ pub fn format_pairs(pairs: &[(&RowOutcomes, &RowOutcomes)]) -> String {
         "{:<16} {:<16} {:>5} {:>6} {:>6} {:>7} {:>7} {:>8}",
         "A", "B", "cases", "S(A)", "S(B)", "A only", "B only", "p"
     );
-    for (a, b) in pairs {
+    for (a, b) in &cmp.pairs {
         let p = compare(a, b);
-        let rate = |k: usize| {
-            if p.cases == 0 {
-                f64::NAN
-            } else {
-                k as f64 / p.cases as f64
-            }
-        };
+        // `pairs` holds only rows with a case in common, so `p.cases >= 1`.
+        let rate = |k: usize| k as f64 / p.cases.max(1) as f64;
         let _ = writeln!(
             s,
             "{:<16} {:<16} {:>5} {:>6.3} {:>6.3} {:>7} {:>7} {:>8}",
@@ -268,7 +311,22 @@ pub fn format_pairs(pairs: &[(&RowOutcomes, &RowOutcomes)]) -> String {
             rate(p.successes_b),
             p.only_a,
             p.only_b,
-            p_text(p.p_value)
+            p_text(p.log10_p)
+        );
+    }
+    for (a, b) in &cmp.disjoint {
+        let _ = writeln!(
+            s,
+            "not compared: {} and {} ran no case in common",
+            a.key.label(),
+            b.key.label()
+        );
+    }
+    for r in &cmp.unknown {
+        let _ = writeln!(
+            s,
+            "not compared: {:?} is not one of the paper's controllers",
+            r.key.controller
         );
     }
     s
@@ -294,13 +352,51 @@ mod tests {
         assert_eq!(mcnemar_exact(1, 2), 1.0);
     }
 
+    fn close(got: f64, want: f64, rel: f64) -> bool {
+        ((got - want) / want).abs() < rel
+    }
+
     #[test]
-    fn many_discordant_pairs_neither_underflow_nor_exceed_one() {
-        // 2000 discordant pairs: (1/2)^2000 underflows f64, the log-space sum does not.
-        let even = mcnemar_exact(1000, 1000);
-        assert!(even > 0.9 && even <= 1.0, "{even}");
-        let lopsided = mcnemar_exact(850, 1150);
-        assert!(lopsided > 0.0 && lopsided < 1e-8, "{lopsided}");
+    fn many_discordant_pairs_match_exact_rational_values() {
+        // Reference values from exact integer arithmetic (Python's fractions and math.comb).
+        assert!(close(mcnemar_exact(990, 1010), 0.6709544855556545, 1e-9));
+        assert!(close(
+            mcnemar_exact(850, 1150),
+            2.1112304670079334e-11,
+            1e-9
+        ));
+        // 2 * 2^-1100 and 2 * 1101 * 2^-1101: far below f64's range, kept as logarithms.
+        assert!(close(
+            mcnemar_exact_log10(0, 1100),
+            -330.83196523471537,
+            1e-12
+        ));
+        assert!(close(
+            mcnemar_exact_log10(1, 1100),
+            -328.0908136358636,
+            1e-12
+        ));
+        assert_eq!(mcnemar_exact(0, 1100), 0.0);
+    }
+
+    #[test]
+    fn p_values_print_with_their_exponent() {
+        assert_eq!(p_text(0.0), "1.000");
+        assert_eq!(p_text(0.4f64.log10()), "0.400");
+        assert_eq!(p_text(2.9e-39f64.log10()), "2.9e-39");
+        assert_eq!(p_text(-330.83196523471537), "1.5e-331");
+        // 9.96e-5 rounds up to the next power of ten.
+        assert_eq!(p_text(9.96e-5f64.log10()), "1.0e-4");
+    }
+
+    #[test]
+    fn labels_keep_a_gamma_two_decimals_would_change() {
+        let key = |g| RowKey {
+            controller: "Ours".into(),
+            gamma: Some(g),
+        };
+        assert_eq!(key(0.1).label(), "Ours 0.10");
+        assert_eq!(key(0.104).label(), "Ours 0.104");
     }
 
     fn line(controller: &str, gamma: Option<f64>, case: u32, outcome: &str) -> String {
@@ -329,7 +425,7 @@ mod tests {
             (p.cases, p.successes_a, p.successes_b, p.only_a, p.only_b),
             (3, 2, 2, 1, 1)
         );
-        assert_eq!(p.p_value, 1.0);
+        assert_eq!(p.p_value(), 1.0);
     }
 
     #[test]
@@ -348,6 +444,7 @@ mod tests {
         }
         let rows = read_rows(&lines.join("\n")).unwrap();
         let labels: Vec<(String, String)> = paper_pairs(&rows)
+            .pairs
             .iter()
             .map(|(a, b)| (a.key.label(), b.key.label()))
             .collect();
@@ -359,11 +456,44 @@ mod tests {
             ("MPC-D-CBF 0.10", "MPC-DC"),
             ("MPC-DC", "ORCA"),
         ];
-        let want: Vec<(String, String)> = want
-            .iter()
+        assert_eq!(labels, pairs_of(&want));
+    }
+
+    fn pairs_of(want: &[(&str, &str)]) -> Vec<(String, String)> {
+        want.iter()
             .map(|(a, b)| (a.to_string(), b.to_string()))
-            .collect();
-        assert_eq!(labels, want);
+            .collect()
+    }
+
+    #[test]
+    fn a_missing_controller_is_skipped_and_the_rest_reported() {
+        let lines = [
+            line("Ours", Some(0.08), 0, "success"),
+            line("MPC-D-CBF", Some(0.08), 0, "success"),
+            // Same gamma, but no case in common with Ours 0.08.
+            line("Ours", Some(0.1), 0, "success"),
+            line("MPC-D-CBF", Some(0.1), 7, "success"),
+            line("RL", None, 0, "success"),
+        ];
+        let rows = read_rows(&lines.join("\n")).unwrap();
+        let cmp = paper_pairs(&rows);
+        let label = |v: &[(&RowOutcomes, &RowOutcomes)]| -> Vec<(String, String)> {
+            v.iter()
+                .map(|(a, b)| (a.key.label(), b.key.label()))
+                .collect()
+        };
+        assert_eq!(
+            label(&cmp.pairs),
+            pairs_of(&[("Ours 0.08", "MPC-D-CBF 0.08")])
+        );
+        assert_eq!(
+            label(&cmp.disjoint),
+            pairs_of(&[("Ours 0.10", "MPC-D-CBF 0.10")])
+        );
+        assert_eq!(cmp.unknown.len(), 1);
+        let text = format_pairs(&cmp);
+        assert!(text.contains("ran no case in common"), "{text}");
+        assert!(text.contains("\"RL\" is not one of"), "{text}");
     }
 
     #[test]
@@ -377,9 +507,17 @@ mod tests {
         assert!(e.contains("line 2") && e.contains("twice"), "{e}");
         let bad = format!("{}\nnot json", line("Ours", Some(0.08), 0, "success"));
         assert!(read_rows(&bad).unwrap_err().to_string().contains("line 2"));
-        let outcome = line("Ours", Some(0.08), 0, "won");
+        let outcome = line("Ours", Some(0.08), 0, "won\\nlost");
         let e = read_rows(&outcome).unwrap_err().to_string();
         assert!(e.contains("line 1") && e.contains("won"), "{e}");
+        assert_eq!(
+            e.lines().count(),
+            1,
+            "a newline in the file stays escaped: {e}"
+        );
+        // serde's own position counts within the line; only the column is kept.
+        let e = read_rows("{oops").unwrap_err().to_string();
+        assert!(e.starts_with("line 1: ") && !e.contains("at line"), "{e}");
         assert!(matches!(read_rows("\n\n"), Err(ReadError::Empty)));
     }
 }

@@ -186,6 +186,28 @@ fn gamma_outside_unit_interval() {
 }
 
 #[test]
+fn a_row_listed_twice_is_refused() {
+    let table = |controllers: &str, gammas: &str| {
+        [
+            "table",
+            "--controllers",
+            controllers,
+            "--gammas",
+            gammas,
+            "--cases",
+            "1",
+        ]
+        .map(str::to_string)
+    };
+    let args = table("ORCA,orca", "0.1");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    assert_one_line_error(&args, "ORCA twice");
+    let args = table("Ours", "0.1,0.10");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    assert_one_line_error(&args, "0.1 twice");
+}
+
+#[test]
 fn usage_errors_exit_2() {
     let out = crowdnav(&["table", "--no-such-flag"]);
     assert_eq!(out.status.code(), Some(2));
@@ -491,8 +513,19 @@ fn compare_counts_the_cases_only_one_row_won() {
     assert_eq!(fields[2], "12", "{row}");
     assert_eq!(fields[5], dc_only.to_string(), "{row}");
     assert_eq!(fields[6], orca_only.to_string(), "{row}");
+    // The two-sided exact McNemar p-value, summed here from the binomial coefficients.
+    let n = dc_only + orca_only;
+    let mut binom = 1.0f64;
+    let mut tail = 0.0;
+    for j in 0..=dc_only.min(orca_only) {
+        if j > 0 {
+            binom *= (n - j + 1) as f64 / j as f64;
+        }
+        tail += binom / 2f64.powi(n as i32);
+    }
+    let want = (2.0 * tail).min(1.0);
     let p: f64 = fields[7].parse().expect("p");
-    assert!((0.0..=1.0).contains(&p), "{row}");
+    assert!((p - want).abs() <= 5e-4 + 1e-12, "{row}: want p {want}");
 }
 
 #[test]
@@ -519,4 +552,17 @@ fn compare_refuses_what_it_cannot_read() {
     )
     .expect("write");
     assert_one_line_error(&["compare", lone.to_str().expect("utf-8")], "no two rows");
+    let empty = dir.join("empty.jsonl");
+    std::fs::write(&empty, "\n").expect("write");
+    assert_one_line_error(
+        &["compare", empty.to_str().expect("utf-8")],
+        "no case records",
+    );
+    let twice = dir.join("twice.jsonl");
+    let record = "{\"controller\":\"ORCA\",\"gamma\":null,\"case\":0,\"outcome\":\"success\"}\n";
+    std::fs::write(&twice, record.repeat(2)).expect("write");
+    assert_one_line_error(
+        &["compare", twice.to_str().expect("utf-8")],
+        "appears twice",
+    );
 }

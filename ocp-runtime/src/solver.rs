@@ -182,7 +182,8 @@ impl<M: OcpModel> OcpSolver<M> {
     }
 
     /// Shifts the stored iterate one stage forward (last stage duplicated), multipliers
-    /// included, for the next control step.
+    /// included (those of the first D-CBF rows start at zero, see `OcpNlp::shift_rows`), for
+    /// the next control step.
     pub fn shift_warm_start(&mut self) {
         let tmp = &mut self.tmp;
         self.sqp.with_iterate(|nlp, z, lam, mul, muu| {

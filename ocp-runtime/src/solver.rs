@@ -46,6 +46,8 @@ pub struct OcpSolver<M: OcpModel> {
     /// Bound values of [`roll_out_inputs`](Self::roll_out_inputs).
     lo: Vec<f64>,
     up: Vec<f64>,
+    /// See [`set_cold_first_barrier_rows`](Self::set_cold_first_barrier_rows).
+    cold_first_barrier: bool,
 }
 
 impl<M: OcpModel> OcpSolver<M> {
@@ -61,6 +63,7 @@ impl<M: OcpModel> OcpSolver<M> {
             mu_upper: vec![0.0; n],
             lo: vec![0.0; sh.lower_bounded.len()],
             up: vec![0.0; sh.upper_bounded.len()],
+            cold_first_barrier: false,
             sqp,
         })
     }
@@ -181,16 +184,36 @@ impl<M: OcpModel> OcpSolver<M> {
         &self.mu_upper
     }
 
-    /// Shifts the stored iterate one stage forward (last stage duplicated), multipliers
-    /// included (those of the first D-CBF rows start at zero, see `OcpNlp::shift_rows`), for
-    /// the next control step.
+    /// Shifts the stored iterate one stage forward (the last input duplicated, the last state
+    /// rolled out), multipliers included, for the next control step; see
+    /// [`set_cold_first_barrier_rows`](Self::set_cold_first_barrier_rows) for the first
+    /// D-CBF rows.
     pub fn shift_warm_start(&mut self) {
         let tmp = &mut self.tmp;
+        let cold = self.cold_first_barrier;
         self.sqp.with_iterate(|nlp, z, lam, mul, muu| {
             nlp.shift_primal(z, tmp);
             nlp.shift_rows(lam, tmp);
+            if cold {
+                nlp.cold_first_barrier_rows(lam);
+            }
             nlp.shift_bounds(mul, muu, tmp);
         });
+    }
+    /// Whether [`shift_warm_start`](Self::shift_warm_start) starts the multipliers of the
+    /// first (stage-0) row of each D-CBF chain, hard or soft, at zero instead of giving them
+    /// those of the previous plan's stage-1 rows (off by default).
+    ///
+    /// Turn it on when the obstacles' predicted discs grow along the horizon (as with
+    /// `problems::prediction`'s spread, which starts at stage 1). The shifted stage-0 row is
+    /// then looser than the row whose multiplier it would inherit, and that multiplier put it
+    /// into the guessed active set ([`SqpSettings::qp_active_set_guess`](crate::SqpSettings::qp_active_set_guess))
+    /// where the QP's solution leaves it inactive: the working set became inconsistent and the
+    /// first QP of most steps went to Clarabel (a 3x faster median solve with it on, measured
+    /// in `docs/performance.md`). With constant radii the row and its predecessor describe the
+    /// same instant and the same disc, and the shifted multiplier is the better guess.
+    pub fn set_cold_first_barrier_rows(&mut self, on: bool) {
+        self.cold_first_barrier = on;
     }
     /// Forgets the iterate: the next solve starts cold.
     pub fn reset_warm_start(&mut self) {

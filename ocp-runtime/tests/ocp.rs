@@ -402,43 +402,48 @@ fn shifted_warm_start_keeps_the_dynamics_satisfied() {
     assert_eq!(s.input(N - 2), &last_u[..]);
 }
 
-/// The shift moves every constraint multiplier one stage forward, except those of the first
-/// D-CBF row of each obstacle, which start at zero (`OcpNlp::shift_rows`); the D-GCBF rows,
-/// which have no stage, keep theirs.
+/// The shift moves every constraint multiplier one stage forward; with
+/// `set_cold_first_barrier_rows(true)` those of the first D-CBF row of each obstacle start at
+/// zero instead, hard or soft, and nothing else changes (the D-GCBF rows, which have no stage,
+/// keep theirs; MPC-DC's distance rows, whose first row is at stage 1, are shifted). Every row
+/// starts with its own multiplier value, so each one can be traced through the shift.
 #[test]
-fn shifted_multipliers_start_the_first_barrier_rows_at_zero() {
-    let mut s = solver(Kind::Ours, SqpSettings::default());
-    // Toward the walker at (1.5, -1) coming closer: barrier rows bind along the horizon.
-    scene(&mut s, Kind::Ours, [0.0, 0.0, 0.8, -0.6]);
-    assert_eq!(s.solve().status, SolveStatus::Solved);
-    let before = s.multipliers().to_vec();
-    // 44 equalities, 10 speed rows, then the 50 soft D-CBF rows (stage-major), 5 D-GCBF rows.
+fn shifted_multipliers_start_the_first_barrier_rows_at_zero_on_request() {
+    // 44 equalities, 10 speed rows, then the 50 D-CBF or distance rows (stage-major) and, for
+    // Ours, 5 D-GCBF rows.
     let speed = 4 * (N + 1);
-    let (cbf, gcbf) = (speed + N, speed + N + N * M);
-    let row = |k: usize, i: usize| cbf + k * M + i;
-    assert!(
-        (0..M).any(|i| before[row(1, i)] > 1e-6),
-        "a stage-1 barrier row is active, so the test can see what the shift does with it"
-    );
-    s.shift_warm_start();
-    let after = s.multipliers();
-    for i in 0..M {
-        assert_eq!(after[row(0, i)], 0.0, "obstacle {i} at stage 0");
-        for k in 1..N - 1 {
-            assert_eq!(
-                after[row(k, i)],
-                before[row(k + 1, i)],
-                "obstacle {i} at stage {k}"
-            );
+    let first = speed + N;
+    let row = |k: usize, i: usize| first + k * M + i;
+    for kind in [Kind::Ours, Kind::Dcbf, Kind::Dc] {
+        for cold in [false, true] {
+            let mut s = solver(kind, SqpSettings::default());
+            s.set_cold_first_barrier_rows(cold);
+            scene(&mut s, kind, [0.0, 0.0, 0.8, 0.1]);
+            let z = s.primal().to_vec();
+            let before: Vec<f64> = (0..s.num_constraints()).map(|j| 1.0 + j as f64).collect();
+            s.set_warm_start(&z, Some(&before)).unwrap();
+            s.shift_warm_start();
+            let after = s.multipliers();
+            let zeroed = cold && kind != Kind::Dc;
+            for i in 0..M {
+                let want = if zeroed { 0.0 } else { before[row(1, i)] };
+                assert_eq!(after[row(0, i)], want, "{kind:?} cold {cold}: obstacle {i}");
+                for k in 1..N - 1 {
+                    assert_eq!(
+                        after[row(k, i)],
+                        before[row(k + 1, i)],
+                        "{kind:?} stage {k}"
+                    );
+                }
+                if kind == Kind::Ours {
+                    let g = first + N * M + i;
+                    assert_eq!(after[g], before[g], "D-GCBF row of obstacle {i}");
+                }
+            }
+            for k in 0..N - 1 {
+                assert_eq!(after[speed + k], before[speed + k + 1], "speed row {k}");
+            }
         }
-        assert_eq!(
-            after[gcbf + i],
-            before[gcbf + i],
-            "D-GCBF row of obstacle {i}"
-        );
-    }
-    for k in 0..N - 1 {
-        assert_eq!(after[speed + k], before[speed + k + 1], "speed row {k}");
     }
 }
 

@@ -132,6 +132,8 @@ fn run(
     params[index("gy")] = RADIUS;
     let (a_max, r_robot) = (params[index("a_max")], params[index("r_robot")]);
     let mut s = OcpSolver::new(DiOurs, settings).expect("solver");
+    // As `MpcController::with_prediction_spread` sets it.
+    s.set_cold_first_barrier_rows(registry::PREDICTION_SPREAD > 0.0);
     s.set_params(&params).expect("params");
     if let Some(r) = reference.as_deref_mut() {
         r.set_params(&params).expect("params");

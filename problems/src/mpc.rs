@@ -214,6 +214,8 @@ impl<M: OcpModel> MpcController<M> {
             return Err(SetupError::BadSpread(spread));
         }
         self.spread = spread;
+        // A growing disc makes the shifted stage-0 barrier multipliers a poor guess.
+        self.solver.set_cold_first_barrier_rows(spread > 0.0);
         Ok(self)
     }
 

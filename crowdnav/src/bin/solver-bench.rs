@@ -196,6 +196,8 @@ fn closed_loop<M: OcpModel + Default>(
     let tuning = registry::tuning(robot, kind, gamma).expect("tuning");
     let settings = registry::settings_for_kind(kind, registry::settings());
     let mut solver = OcpSolver::new(M::default(), settings).expect("solver");
+    // As `MpcController::with_prediction_spread` sets it.
+    solver.set_cold_first_barrier_rows(registry::PREDICTION_SPREAD > 0.0);
     let mut helper = OcpNlp::new(M::default()).expect("model");
     let lay = solver.layout();
     let index = |n: &str| lay.params.iter().position(|p| *p == n).expect("parameter");

@@ -426,17 +426,14 @@ impl<M: OcpModel> OcpNlp<M> {
         }
     }
     /// Shifts constraint multipliers by one stage in place; `tmp` has length m.
-    ///
-    /// The first row of each D-CBF chain (hard or soft) starts at zero instead of taking the
-    /// multiplier of the previous plan's stage-1 row. That row linked two free states; the
-    /// row at stage 0 constrains `u_0` alone against the measured state, and where the
-    /// obstacle's predicted disc grows along the horizon it is looser than the row it
-    /// replaces. Its shifted multiplier was then the one that most often put a row into the
-    /// guessed active set that the QP's solution leaves inactive, which makes the working set
-    /// inconsistent and sends the QP to the interior-point solver; a missing row costs one
-    /// correction instead (`docs/performance.md`).
     pub fn shift_rows(&self, lam: &mut [f64], tmp: &mut [f64]) {
         shift(lam, &self.row_src, tmp);
+    }
+    /// Sets the multipliers of the first (stage-0) row of each D-CBF chain, hard or soft, to
+    /// zero, after [`shift_rows`](Self::shift_rows) gave them those of the previous plan's
+    /// stage-1 rows. See [`OcpSolver::set_cold_first_barrier_rows`](crate::OcpSolver::set_cold_first_barrier_rows)
+    /// for when that is the better guess.
+    pub fn cold_first_barrier_rows(&self, lam: &mut [f64]) {
         for s in &self.safety {
             if matches!(
                 s.kind,

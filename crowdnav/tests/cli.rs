@@ -11,6 +11,18 @@ fn crowdnav(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
+/// Runs the binary and checks that it succeeded, showing its stderr otherwise.
+fn crowdnav_ok(args: &[&str]) -> Output {
+    let out = crowdnav(args);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("crowdnav-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -187,7 +199,7 @@ fn gamma_outside_unit_interval() {
 
 #[test]
 fn a_row_listed_twice_is_refused() {
-    let table = |controllers: &str, gammas: &str| {
+    let table = |controllers: &'static str, gammas: &'static str| {
         [
             "table",
             "--controllers",
@@ -197,14 +209,9 @@ fn a_row_listed_twice_is_refused() {
             "--cases",
             "1",
         ]
-        .map(str::to_string)
     };
-    let args = table("ORCA,orca", "0.1");
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    assert_one_line_error(&args, "ORCA twice");
-    let args = table("Ours", "0.1,0.10");
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    assert_one_line_error(&args, "0.1 twice");
+    assert_one_line_error(&table("ORCA,orca", "0.1"), "ORCA twice");
+    assert_one_line_error(&table("Ours", "0.1,0.10"), "0.1 twice");
 }
 
 #[test]
@@ -217,7 +224,7 @@ fn usage_errors_exit_2() {
 
 fn table(dir: &Path, jobs: &str) -> (String, String) {
     let out_dir = dir.join(format!("jobs{jobs}"));
-    let out = crowdnav(&[
+    crowdnav_ok(&[
         "table",
         "--controllers",
         "ORCA",
@@ -229,12 +236,6 @@ fn table(dir: &Path, jobs: &str) -> (String, String) {
         "--out",
         out_dir.to_str().expect("utf-8"),
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let leftovers: Vec<_> = std::fs::read_dir(&out_dir)
         .expect("out dir")
         .filter_map(|e| e.ok())
@@ -288,13 +289,7 @@ fn bad_tuning_override() {
 #[test]
 fn solver_option_reaches_the_controllers() {
     let run = |solver: &str| {
-        let out = crowdnav(&ours_case_0(&["--solver", solver]));
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = crowdnav_ok(&ours_case_0(&["--solver", solver]));
         let text = String::from_utf8_lossy(&out.stdout).into_owned();
         assert!(text.contains("outcome success"), "{solver}: {text}");
         // Everything but the timing lines, which differ from run to run.
@@ -364,13 +359,7 @@ fn run_writes_the_trajectory() {
         ]
     };
     let path = dir.join("sub").join("case1.csv");
-    let out = crowdnav(&args(path.to_str().expect("utf-8 path")));
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crowdnav_ok(&args(path.to_str().expect("utf-8 path")));
     let text = std::fs::read_to_string(&path).expect("trajectory written");
     let lines: Vec<&str> = text.lines().collect();
     // A header and the initial state, then one line per step (16 steps, as printed above).
@@ -456,7 +445,7 @@ fn a_softened_controller_is_not_cut_short_by_the_iteration_limit() {
 #[test]
 fn compare_counts_the_cases_only_one_row_won() {
     let dir = scratch("compare");
-    let out = crowdnav(&[
+    crowdnav_ok(&[
         "table",
         "--controllers",
         "ORCA,MPC-DC",
@@ -466,12 +455,6 @@ fn compare_counts_the_cases_only_one_row_won() {
         "--out",
         dir.to_str().expect("utf-8"),
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     // The split counted here from the records, independently of the command.
     let text = std::fs::read_to_string(dir.join("cases.jsonl")).expect("cases.jsonl");
     let mut won = std::collections::BTreeMap::new();
@@ -495,13 +478,7 @@ fn compare_counts_the_cases_only_one_row_won() {
         "the two rows differ somewhere in 12 cases"
     );
 
-    let out = crowdnav(&["compare", dir.to_str().expect("utf-8")]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = crowdnav_ok(&["compare", dir.to_str().expect("utf-8")]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     let row = stdout
         .lines()

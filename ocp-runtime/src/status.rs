@@ -8,9 +8,12 @@ use thiserror::Error;
 pub enum SolveStatus {
     /// The KKT residuals met every tolerance (in RTI mode: the one QP was solved).
     Solved,
-    /// The iteration limit was reached before convergence.
+    /// The iteration limit was reached before convergence. The iterate left is the last one
+    /// or, if that one is infeasible, the feasible iterate with the lowest objective seen since
+    /// the start (when there was one); the residuals are those of the iterate left.
     MaxIterations,
-    /// The wall-time limit was reached before convergence.
+    /// The wall-time limit was reached before convergence; the iterate left is chosen as for
+    /// [`SolveStatus::MaxIterations`].
     TimeLimit,
     /// The constraints cannot be satisfied: the iterates reached a point that locally minimises
     /// the constraint violation while the violation exceeds the feasibility tolerance (from

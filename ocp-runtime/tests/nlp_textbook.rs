@@ -547,3 +547,45 @@ fn short_steps_regularise_the_following_qps() {
         r0.sqp_iterations, r1.sqp_iterations
     );
 }
+
+/// min (x - 2)^2  s.t.  1.99 - x^3 / 4 >= 0, from the feasible x = 0, where the constraint's
+/// gradient vanishes: the first QP sees no constraint and steps to its unconstrained minimiser
+/// x = 2, where the constraint is violated by 0.01 (the merit accepts the full step, the
+/// violation weighing 10 * 0.01 against the objective's fall from 4 to 0). The solution is
+/// x* = 7.96^(1/3).
+fn overshooting_step() -> Dense {
+    Dense::new(
+        1,
+        0,
+        1,
+        &[],
+        &[],
+        &[0.0],
+        |x| (x[0] - 2.0).powi(2),
+        |x, g| g[0] = 2.0 * (x[0] - 2.0),
+        |x, c| c[0] = 1.99 - x[0].powi(3) / 4.0,
+        |x, j| j[0] = -0.75 * x[0] * x[0],
+        |x, s, l, h| h[0] = 2.0 * s + l[0] * 1.5 * x[0],
+    )
+}
+
+#[test]
+fn a_limit_at_an_infeasible_iterate_returns_the_best_feasible_one() {
+    // Stopped after the one iteration that left the feasible set: the start comes back.
+    let st = SqpSettings::builder().max_iter(1).build().unwrap();
+    let mut s = SqpSolver::<_>::new(overshooting_step(), st).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::MaxIterations, "{r:?}");
+    assert_eq!(s.primal(), &[0.0], "{r:?}");
+    assert_eq!(r.kkt.feasibility, 0.0, "{r:?}");
+    assert_eq!(r.objective, 4.0, "{r:?}");
+    // Allowed to converge, the same solver reaches the solution on the boundary.
+    let mut s = SqpSolver::<_>::new(overshooting_step(), settings()).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    assert!(
+        (s.primal()[0] - 7.96f64.cbrt()).abs() < 1e-8,
+        "{:?}",
+        s.primal()
+    );
+}

@@ -121,10 +121,12 @@ fn turn_toward_turns_at_the_limit_then_drives() {
     assert!((v[9] - v_max).abs() < 1e-9, "{v:?}");
 }
 
-/// A solve stopped by the iteration limit before its iterate is feasible (one SQP iteration
-/// on the unicycle's nonlinear dynamics, the goal off to the left) is not applied as it is; its
-/// inputs, rolled out through the exact dynamics, are a feasible plan of the soft controller,
-/// and the robot follows it instead of braking.
+/// A solve stopped by the iteration limit before any of its iterates is feasible is not
+/// applied as it is; its inputs, rolled out through the exact dynamics, are a feasible plan of
+/// the soft controller, and the robot follows it instead of braking. One SQP iteration on the
+/// unicycle's nonlinear dynamics, the goal off to the left: from the cold start (a rollout,
+/// feasible) the solver falls back to that start; from the previous plan shifted to a robot
+/// that turned less than planned (its first dynamics row violated) no iterate is feasible.
 #[test]
 fn an_iteration_limited_plan_is_applied_after_its_rollout() {
     let goal = [1.0, 3.0];
@@ -132,28 +134,36 @@ fn an_iteration_limited_plan_is_applied_after_its_rollout() {
         max_iter: 1,
         ..registry::settings()
     };
-    // The premise, on the solver alone: one iteration ends infeasible.
+    let (x_a, x_b) = ([0.0, 0.0, 0.0], [0.0, 0.0, -0.2]);
+    // The premise, on the solver alone.
     let model = problems::unicycle::UniScmpcCbf;
-    let mut s = solver_among_far_humans(model, Kind::ScmpcCbf, st, goal, [0.0; 3]);
+    let mut s = solver_among_far_humans(model, Kind::ScmpcCbf, st, goal, x_a);
+    let r = s.solve();
+    assert_eq!(r.status, ocp_runtime::SolveStatus::MaxIterations);
+    assert!(r.kkt.feasibility <= 1e-6, "the cold start: {:?}", r.kkt);
+    s.shift_warm_start();
+    s.set_initial_state(&x_b).expect("state");
     let r = s.solve();
     assert_eq!(r.status, ocp_runtime::SolveStatus::MaxIterations);
     assert!(r.kkt.feasibility > 1e-6, "{:?}", r.kkt);
-    // The controller, from the same state.
+    // The controller, through the same two steps.
     let mut c = registry::build_tuned(Robot::Unicycle, Kind::ScmpcCbf, Some(0.1), &[], st)
         .expect("controller");
     let humans = far_humans();
     let mut robot = robot_facing_away();
-    robot.heading = 0.0;
-    let obs = Observation {
-        robot,
-        goal,
-        humans: &humans,
-        time_step: DT,
-    };
-    let d = c.act(&obs);
-    assert!(!d.solver_failed, "{d:?}");
-    match d.action {
-        Action::Unicycle { v, omega } => assert!(v > 0.0 && omega > 0.0, "{v} {omega}"),
-        a => panic!("unexpected action {a:?}"),
+    for x in [x_a, x_b] {
+        robot.heading = x[2];
+        let obs = Observation {
+            robot,
+            goal,
+            humans: &humans,
+            time_step: DT,
+        };
+        let d = c.act(&obs);
+        assert!(!d.solver_failed, "{d:?}");
+        match d.action {
+            Action::Unicycle { v, omega } => assert!(v > 0.0 && omega > 0.0, "{v} {omega}"),
+            a => panic!("unexpected action {a:?}"),
+        }
     }
 }

@@ -39,6 +39,9 @@
 //! loses rank there) without being a minimiser. The second time, the solve ends with
 //! [`SolveStatus::Infeasible`]; so does a failed line search in elastic mode.
 //!
+//! A solve stopped by the iteration or time limit at an infeasible iterate returns instead the
+//! feasible iterate with the lowest objective seen since its start, if there was one (`best`).
+//!
 //! A solve that ends `Infeasible`, in a numerical failure or at the iteration limit is then
 //! repeated from the NLP's other starting points ([`SqpSettings::multistart`]), and the first
 //! that solves is returned.
@@ -56,11 +59,13 @@ use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
 use std::time::Instant;
 use thiserror::Error;
 
+mod best;
 mod infeasibility;
 mod kkt;
 mod multistart;
 mod step;
 
+use best::BestFeasible;
 use infeasibility::VIOLATION_KKT_TOL;
 use kkt::all_finite;
 pub use kkt::{inf_violation, kkt_residuals, l1_violation};
@@ -122,6 +127,8 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     keep_lam: Vec<f64>,
     keep_mul: Vec<f64>,
     keep_muu: Vec<f64>,
+    /// The feasible iterate with the lowest objective in the current start (see `best`).
+    best: BestFeasible,
     f: f64,
     warm: bool,
 }
@@ -175,6 +182,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             keep_lam: vec![0.0; m],
             keep_mul: vec![0.0; nl],
             keep_muu: vec![0.0; nu],
+            best: BestFeasible::new(n, m, nl, nu),
             f: f64::INFINITY,
             warm: false,
             shape,
@@ -314,6 +322,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             self.muu.fill(0.0);
         }
         self.project();
+        self.best.clear();
         // From here on the stored iterate is meaningful even if the solve fails.
         self.warm = true;
         if !self.eval_first_order() {
@@ -341,15 +350,23 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 res.status = SolveStatus::Solved;
                 return res;
             }
-            if res.sqp_iterations >= st.max_iter {
-                res.status = SolveStatus::MaxIterations;
-                return res;
+            if st.mode == SqpMode::Full {
+                self.offer_best(kkt.feasibility);
             }
-            if let Some(t) = st.max_time {
-                if t0.elapsed() >= t {
-                    res.status = SolveStatus::TimeLimit;
-                    return res;
-                }
+            let limit = if res.sqp_iterations >= st.max_iter {
+                Some(SolveStatus::MaxIterations)
+            } else if st.max_time.is_some_and(|t| t0.elapsed() >= t) {
+                Some(SolveStatus::TimeLimit)
+            } else {
+                None
+            };
+            if let Some(status) = limit {
+                res.status = if self.fall_back_to_best(&mut res) {
+                    status
+                } else {
+                    SolveStatus::NumericalError
+                };
+                return res;
             }
             // Hessian and convexification (plus the step regularisation of normal QPs).
             let lam: &[f64] = match st.hessian {

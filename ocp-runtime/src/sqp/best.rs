@@ -1,0 +1,79 @@
+//! The best feasible iterate of a solve, returned when a limit stops the solve elsewhere.
+//!
+//! A solve stopped by the iteration or time limit leaves its last iterate, and a caller that
+//! applies only feasible points (real-time MPC) must then discard it if it is infeasible. An
+//! SQP's iterates need not stay feasible: one that slides off a ridge of the objective (which
+//! side of an obstacle to pass) leaves the feasible set by a little on its way, and the
+//! limit can fall just there, after dozens of feasible iterates. The solver therefore keeps
+//! the feasible iterate with the lowest objective seen in the current start and, when a limit
+//! ends the solve at an infeasible one, returns that iterate instead; the status stays the
+//! limit's, with the residuals of the point returned.
+
+use super::SqpSolver;
+use crate::nlp::Nlp;
+use crate::qp::QpBackend;
+use crate::status::SolveResult;
+
+/// Storage for one iterate (primal point and multipliers) and its objective.
+pub(super) struct BestFeasible {
+    z: Vec<f64>,
+    lam: Vec<f64>,
+    mul: Vec<f64>,
+    muu: Vec<f64>,
+    /// Objective of the stored point; `INFINITY` while nothing is stored.
+    f: f64,
+}
+
+impl BestFeasible {
+    pub(super) fn new(n: usize, m: usize, nl: usize, nu: usize) -> Self {
+        BestFeasible {
+            z: vec![0.0; n],
+            lam: vec![0.0; m],
+            mul: vec![0.0; nl],
+            muu: vec![0.0; nu],
+            f: f64::INFINITY,
+        }
+    }
+
+    /// Forgets the stored point (at the start of each solve and each restart).
+    pub(super) fn clear(&mut self) {
+        self.f = f64::INFINITY;
+    }
+
+    fn held(&self) -> bool {
+        self.f.is_finite()
+    }
+}
+
+impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
+    /// Stores the current iterate if it is feasible (to the feasibility tolerance) and its
+    /// objective is lower than that of the stored one.
+    pub(super) fn offer_best(&mut self, feasibility: f64) {
+        if feasibility <= self.settings.tol_feasibility && self.f < self.best.f {
+            self.best.z.copy_from_slice(&self.z);
+            self.best.lam.copy_from_slice(&self.lam);
+            self.best.mul.copy_from_slice(&self.mul);
+            self.best.muu.copy_from_slice(&self.muu);
+            self.best.f = self.f;
+        }
+    }
+
+    /// At a limit: if the current iterate is infeasible and a feasible one was stored, makes
+    /// that the iterate and updates `res` (objective and residuals). False only if the stored
+    /// point no longer evaluates to finite values, which cannot happen for a point that did.
+    pub(super) fn fall_back_to_best(&mut self, res: &mut SolveResult) -> bool {
+        if res.kkt.feasibility <= self.settings.tol_feasibility || !self.best.held() {
+            return true;
+        }
+        self.z.copy_from_slice(&self.best.z);
+        self.lam.copy_from_slice(&self.best.lam);
+        self.mul.copy_from_slice(&self.best.mul);
+        self.muu.copy_from_slice(&self.best.muu);
+        if !self.eval_first_order() {
+            return false;
+        }
+        res.objective = self.f;
+        res.kkt = self.residuals(false);
+        true
+    }
+}

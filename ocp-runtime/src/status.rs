@@ -147,6 +147,9 @@ pub struct SolveResult {
     /// ([`SqpSettings::multistart`](crate::SqpSettings::multistart)); the counters above
     /// include their iterations.
     pub restarts: usize,
+    /// The returned point is not the last iterate but the best feasible one before it: a limit
+    /// stopped the solve at an infeasible iterate (see [`SolveStatus::MaxIterations`]).
+    pub best_feasible_iterate: bool,
     /// Objective at the returned point (`NaN` never: infinite when unknown).
     pub objective: f64,
     /// KKT residuals at the returned point and multipliers.
@@ -167,6 +170,7 @@ impl SolveResult {
             elastic_iterations: 0,
             soc_iterations: 0,
             restarts: 0,
+            best_feasible_iterate: false,
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Duration::ZERO,

@@ -579,10 +579,12 @@ fn a_limit_at_an_infeasible_iterate_returns_the_best_feasible_one() {
     assert_eq!(s.primal(), &[0.0], "{r:?}");
     assert_eq!(r.kkt.feasibility, 0.0, "{r:?}");
     assert_eq!(r.objective, 4.0, "{r:?}");
+    assert!(r.best_feasible_iterate, "{r:?}");
     // Allowed to converge, the same solver reaches the solution on the boundary.
     let mut s = SqpSolver::<_>::new(overshooting_step(), settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    assert!(!r.best_feasible_iterate, "{r:?}");
     assert!(
         (s.primal()[0] - 7.96f64.cbrt()).abs() < 1e-8,
         "{:?}",

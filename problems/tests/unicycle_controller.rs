@@ -141,11 +141,13 @@ fn an_iteration_limited_plan_is_applied_after_its_rollout() {
     let r = s.solve();
     assert_eq!(r.status, ocp_runtime::SolveStatus::MaxIterations);
     assert!(r.kkt.feasibility <= 1e-6, "the cold start: {:?}", r.kkt);
+    assert!(r.best_feasible_iterate, "{r:?}");
     s.shift_warm_start();
     s.set_initial_state(&x_b).expect("state");
     let r = s.solve();
     assert_eq!(r.status, ocp_runtime::SolveStatus::MaxIterations);
     assert!(r.kkt.feasibility > 1e-6, "{:?}", r.kkt);
+    assert!(!r.best_feasible_iterate, "{r:?}");
     // The controller, through the same two steps.
     let mut c = registry::build_tuned(Robot::Unicycle, Kind::ScmpcCbf, Some(0.1), &[], st)
         .expect("controller");

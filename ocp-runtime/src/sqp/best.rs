@@ -59,7 +59,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     }
 
     /// At a limit: if the current iterate is infeasible and a feasible one was stored, makes
-    /// that the iterate and updates `res` (objective and residuals). False only if the stored
+    /// that the iterate and updates `res` (objective, residuals, `best_feasible_iterate`). False only if the stored
     /// point no longer evaluates to finite values, which cannot happen for a point that did.
     pub(super) fn fall_back_to_best(&mut self, res: &mut SolveResult) -> bool {
         if res.kkt.feasibility <= self.settings.tol_feasibility || !self.best.held() {
@@ -74,6 +74,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         }
         res.objective = self.f;
         res.kkt = self.residuals(false);
+        res.best_feasible_iterate = true;
         true
     }
 }

@@ -1,4 +1,5 @@
-//! The best feasible iterate of a solve, returned when a limit stops the solve elsewhere.
+//! Saved iterates: the best feasible iterate of a solve, returned when a limit stops the solve
+//! elsewhere, and the storage the multistart keeps its verdict's iterate in.
 //!
 //! A solve stopped by the iteration or time limit leaves its last iterate, and a caller that
 //! applies only feasible points (real-time MPC) must then discard it if it is infeasible. An
@@ -14,12 +15,44 @@ use crate::nlp::Nlp;
 use crate::qp::QpBackend;
 use crate::status::SolveResult;
 
-/// Storage for one iterate (primal point and multipliers) and its objective.
-pub(super) struct BestFeasible {
+/// A copy of one iterate: primal point and multipliers (constraints, lower and upper bounds).
+pub(super) struct SavedIterate {
     z: Vec<f64>,
     lam: Vec<f64>,
     mul: Vec<f64>,
     muu: Vec<f64>,
+}
+
+impl SavedIterate {
+    pub(super) fn new(n: usize, m: usize, nl: usize, nu: usize) -> Self {
+        SavedIterate {
+            z: vec![0.0; n],
+            lam: vec![0.0; m],
+            mul: vec![0.0; nl],
+            muu: vec![0.0; nu],
+        }
+    }
+
+    /// Copies the iterate `(z, lam, mul, muu)` in.
+    pub(super) fn save(&mut self, z: &[f64], lam: &[f64], mul: &[f64], muu: &[f64]) {
+        self.z.copy_from_slice(z);
+        self.lam.copy_from_slice(lam);
+        self.mul.copy_from_slice(mul);
+        self.muu.copy_from_slice(muu);
+    }
+
+    /// Copies the saved iterate out into `(z, lam, mul, muu)`.
+    pub(super) fn restore(&self, z: &mut [f64], lam: &mut [f64], mul: &mut [f64], muu: &mut [f64]) {
+        z.copy_from_slice(&self.z);
+        lam.copy_from_slice(&self.lam);
+        mul.copy_from_slice(&self.mul);
+        muu.copy_from_slice(&self.muu);
+    }
+}
+
+/// The best feasible iterate of the current start and its objective.
+pub(super) struct BestFeasible {
+    iterate: SavedIterate,
     /// Objective of the stored point; `INFINITY` while nothing is stored.
     f: f64,
 }
@@ -27,10 +60,7 @@ pub(super) struct BestFeasible {
 impl BestFeasible {
     pub(super) fn new(n: usize, m: usize, nl: usize, nu: usize) -> Self {
         BestFeasible {
-            z: vec![0.0; n],
-            lam: vec![0.0; m],
-            mul: vec![0.0; nl],
-            muu: vec![0.0; nu],
+            iterate: SavedIterate::new(n, m, nl, nu),
             f: f64::INFINITY,
         }
     }
@@ -50,25 +80,24 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// objective is lower than that of the stored one.
     pub(super) fn offer_best(&mut self, feasibility: f64) {
         if feasibility <= self.settings.tol_feasibility && self.f < self.best.f {
-            self.best.z.copy_from_slice(&self.z);
-            self.best.lam.copy_from_slice(&self.lam);
-            self.best.mul.copy_from_slice(&self.mul);
-            self.best.muu.copy_from_slice(&self.muu);
+            self.best
+                .iterate
+                .save(&self.z, &self.lam, &self.mul, &self.muu);
             self.best.f = self.f;
         }
     }
 
     /// At a limit: if the current iterate is infeasible and a feasible one was stored, makes
-    /// that the iterate and updates `res` (objective, residuals, `best_feasible_iterate`). False only if the stored
-    /// point no longer evaluates to finite values, which cannot happen for a point that did.
+    /// that the iterate and updates `res` (objective, residuals, `best_feasible_iterate`).
+    /// False only if the stored point no longer evaluates to finite values, which cannot
+    /// happen for a point that did.
     pub(super) fn fall_back_to_best(&mut self, res: &mut SolveResult) -> bool {
         if res.kkt.feasibility <= self.settings.tol_feasibility || !self.best.held() {
             return true;
         }
-        self.z.copy_from_slice(&self.best.z);
-        self.lam.copy_from_slice(&self.best.lam);
-        self.mul.copy_from_slice(&self.best.mul);
-        self.muu.copy_from_slice(&self.best.muu);
+        self.best
+            .iterate
+            .restore(&mut self.z, &mut self.lam, &mut self.mul, &mut self.muu);
         if !self.eval_first_order() {
             return false;
         }

@@ -65,7 +65,7 @@ mod kkt;
 mod multistart;
 mod step;
 
-use best::BestFeasible;
+use best::{BestFeasible, SavedIterate};
 use infeasibility::VIOLATION_KKT_TOL;
 use kkt::all_finite;
 pub use kkt::{inf_violation, kkt_residuals, l1_violation};
@@ -123,10 +123,7 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     r: Vec<f64>,
     bs: Vec<f64>,
     /// The iterate of an `Infeasible` verdict, kept while the multistart runs.
-    keep_z: Vec<f64>,
-    keep_lam: Vec<f64>,
-    keep_mul: Vec<f64>,
-    keep_muu: Vec<f64>,
+    keep: SavedIterate,
     /// The feasible iterate with the lowest objective in the current start (see `best`).
     best: BestFeasible,
     f: f64,
@@ -178,10 +175,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             zeros: vec![0.0; m],
             r: vec![0.0; n],
             bs: vec![0.0; m + nl + nu],
-            keep_z: vec![0.0; n],
-            keep_lam: vec![0.0; m],
-            keep_mul: vec![0.0; nl],
-            keep_muu: vec![0.0; nu],
+            keep: SavedIterate::new(n, m, nl, nu),
             best: BestFeasible::new(n, m, nl, nu),
             f: f64::INFINITY,
             warm: false,

@@ -28,10 +28,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         verdict: SolveResult,
         from_guess: bool,
     ) -> SolveResult {
-        self.keep_z.copy_from_slice(&self.z);
-        self.keep_lam.copy_from_slice(&self.lam);
-        self.keep_mul.copy_from_slice(&self.mul);
-        self.keep_muu.copy_from_slice(&self.muu);
+        self.keep.save(&self.z, &self.lam, &self.mul, &self.muu);
         // The verdict with the work of every start so far.
         let mut total = verdict;
         let starts = self.nlp.restart_points() + usize::from(!from_guess);
@@ -66,10 +63,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
             total.add_work(&r);
         }
-        self.z.copy_from_slice(&self.keep_z);
-        self.lam.copy_from_slice(&self.keep_lam);
-        self.mul.copy_from_slice(&self.keep_mul);
-        self.muu.copy_from_slice(&self.keep_muu);
+        self.keep
+            .restore(&mut self.z, &mut self.lam, &mut self.mul, &mut self.muu);
         self.warm = true;
         if !self.eval_first_order() {
             total.status = SolveStatus::NumericalError;

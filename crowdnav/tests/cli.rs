@@ -515,19 +515,12 @@ fn compare_refuses_what_it_cannot_read() {
         ],
         "cannot read",
     );
+    let record = "{\"controller\":\"ORCA\",\"gamma\":null,\"case\":0,\"outcome\":\"success\"}\n";
     let bad = dir.join("bad.jsonl");
-    std::fs::write(
-        &bad,
-        "{\"controller\":\"ORCA\",\"gamma\":null,\"case\":0,\"outcome\":\"success\"}\n{oops\n",
-    )
-    .expect("write");
+    std::fs::write(&bad, format!("{record}{{oops\n")).expect("write");
     assert_one_line_error(&["compare", bad.to_str().expect("utf-8")], "line 2");
     let lone = dir.join("lone.jsonl");
-    std::fs::write(
-        &lone,
-        "{\"controller\":\"ORCA\",\"gamma\":null,\"case\":0,\"outcome\":\"success\"}\n",
-    )
-    .expect("write");
+    std::fs::write(&lone, record).expect("write");
     assert_one_line_error(&["compare", lone.to_str().expect("utf-8")], "no two rows");
     let empty = dir.join("empty.jsonl");
     std::fs::write(&empty, "\n").expect("write");
@@ -536,7 +529,6 @@ fn compare_refuses_what_it_cannot_read() {
         "no case records",
     );
     let twice = dir.join("twice.jsonl");
-    let record = "{\"controller\":\"ORCA\",\"gamma\":null,\"case\":0,\"outcome\":\"success\"}\n";
     std::fs::write(&twice, record.repeat(2)).expect("write");
     assert_one_line_error(
         &["compare", twice.to_str().expect("utf-8")],

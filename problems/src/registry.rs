@@ -138,9 +138,10 @@ pub const ETA: f64 = 1.0;
 /// the value with the highest success of "Ours" at gamma 0.08 summed over the two robots
 /// (`docs/controllers.md`); the tuning override `spread` replaces it.
 pub const PREDICTION_SPREAD: f64 = 0.25;
-/// Exact-penalty weight `alpha` of the softened D-CBF, above the largest CBF multiplier of the
-/// hard problem that `estimate-alpha` finds over sampled states (about 4.1e3; its sampled
-/// problems have no prediction spread).
+/// Exact-penalty weight `alpha` of the softened D-CBF: above the largest CBF multiplier of the
+/// hard problem that `estimate-alpha` finds over its 300 sampled states (4.1e3), and above
+/// 99.9 % of those met in closed loop on CrowdNav's training cases; ten and forty times larger
+/// weights change no success rate by more than chance (`docs/controllers.md`).
 pub const ALPHA: f64 = 5000.0;
 
 /// The full tuning of one controller: the robot's base plus the kind's safety parameters.

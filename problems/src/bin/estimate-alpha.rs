@@ -1,7 +1,8 @@
 //! Estimates the exact-penalty weight `alpha` of the softened D-CBF (paper, Remark after Thm. 1).
 //!
-//! For sampled initial states it solves the hard-constrained MPC-D-CBF problem and records the
-//! multipliers of its CBF rows. With the l1 penalty `alpha * sum ||zeta_k||_1`, the dual norm is
+//! For sampled initial states it solves the hard-constrained MPC-D-CBF problem, with the humans
+//! predicted as the controllers predict them (constant velocity, discs spreading at
+//! `registry::PREDICTION_SPREAD`), and records the multipliers of its CBF rows. With the l1 penalty `alpha * sum ||zeta_k||_1`, the dual norm is
 //! the largest absolute multiplier, so the softened problem has the hard problem's solution
 //! wherever that one is feasible if `alpha > max |lambda|`. The largest value over the samples
 //! is printed, per robot and gamma, with the quantiles that show how heavy the tail is.
@@ -9,7 +10,9 @@
 //! Run: `cargo run --release -p problems --bin estimate-alpha [-- SAMPLES]`
 
 use ocp_runtime::{OcpModel, OcpSolver, SolveStatus};
+use problems::controller::Human;
 use problems::double_integrator::DiMpcDcbf;
+use problems::prediction::predict;
 use problems::registry::{self, Kind, Robot};
 use problems::unicycle::UniMpcDcbf;
 
@@ -81,10 +84,15 @@ fn multipliers<M: OcpModel>(model: M, robot: Robot, gamma: f64, n: usize) -> (Ve
         solver.reset_warm_start();
         solver.set_initial_state(&inst.x0).expect("finite state");
         solver.set_params(&p).expect("finite params");
+        // Predicted as the controllers predict (constant velocity, spreading discs).
         for k in 0..=layout.horizon {
-            let t = k as f64 * dt;
             for (i, h) in inst.humans.iter().enumerate() {
-                let o = [h[0] + t * h[2], h[1] + t * h[3], 0.3];
+                let human = Human {
+                    position: [h[0], h[1]],
+                    velocity: [h[2], h[3]],
+                    radius: 0.3,
+                };
+                let o = predict(&human, k, dt, registry::PREDICTION_SPREAD);
                 solver.set_obstacle(k, i, &o).expect("finite obstacle");
             }
         }

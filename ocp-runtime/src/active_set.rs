@@ -28,8 +28,10 @@ use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 
 /// Regularisation of the linear system (removed again by iterative refinement).
 const REGULARIZATION: f64 = 1e-9;
-/// Iterative refinement steps against the unregularised system.
+/// Most iterative refinement steps against the unregularised system.
 const REFINEMENT_STEPS: usize = 3;
+/// Refinement stops once the residual is this fraction of the acceptance tolerance.
+const REFINEMENT_MARGIN: f64 = 1e-3;
 /// A guessed multiplier above this fraction of the largest one puts its row in the guess.
 const ACTIVE_FRACTION: f64 = 1e-6;
 
@@ -190,7 +192,7 @@ impl ActiveSetQp {
         // own right-hand side, so that one far bound does not loosen the test of the others.
         let tol_d = tol * q.iter().fold(1.0f64, |acc, v| acc.max(v.abs()));
         for _ in 0..=self.max_changes.min(self.m) {
-            if !self.solve_working(p, q, a, b) {
+            if !self.solve_working(p, q, a, b, tol, tol_d) {
                 return false;
             }
             if !self.stationary_and_on_working_set(p, q, a, b, tol, tol_d) {
@@ -220,9 +222,19 @@ impl ActiveSetQp {
         false
     }
 
-    /// Factorises the KKT system of the working set and solves it with iterative refinement;
-    /// the result goes to `x`, `y`. False on a failed factorisation or a non-finite result.
-    fn solve_working(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> bool {
+    /// Factorises the KKT system of the working set and solves it with iterative refinement
+    /// until the residual is well inside the acceptance tolerances (`tol` relative to each
+    /// row's right-hand side, `tol_d` for stationarity); the result goes to `x`, `y`. False on
+    /// a failed factorisation or a non-finite result.
+    fn solve_working(
+        &mut self,
+        p: &[f64],
+        q: &[f64],
+        a: &[f64],
+        b: &[f64],
+        tol: f64,
+        tol_d: f64,
+    ) -> bool {
         let n = self.n;
         self.kkt.fill(0.0);
         for (&k, &v) in self.p_map.iter().zip(p) {
@@ -250,9 +262,14 @@ impl ActiveSetQp {
         }
         self.x.fill(0.0);
         self.y.fill(0.0);
-        for _ in 0..=REFINEMENT_STEPS {
+        for step in 0..=REFINEMENT_STEPS {
             // Residual of the unregularised system at the current (x, y).
             self.residual(p, q, a, b);
+            if step > 0
+                && self.residual_within(b, REFINEMENT_MARGIN * tol, REFINEMENT_MARGIN * tol_d)
+            {
+                break;
+            }
             self.ldl.solve(&mut self.sol);
             for (v, s) in self.x.iter_mut().zip(&self.sol[..n]) {
                 *v += s;
@@ -308,6 +325,12 @@ impl ActiveSetQp {
         tol_d: f64,
     ) -> bool {
         self.residual(p, q, a, b);
+        self.residual_within(b, tol, tol_d)
+    }
+
+    /// Whether the residual in `sol` (of [`residual`](Self::residual)) is within `tol_d`
+    /// (stationarity) and `tol` relative to each row's right-hand side (the working rows).
+    fn residual_within(&self, b: &[f64], tol: f64, tol_d: f64) -> bool {
         let (top, bottom) = self.sol.split_at(self.n);
         top.iter().all(|r| r.abs() <= tol_d)
             && bottom

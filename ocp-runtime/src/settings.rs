@@ -111,6 +111,12 @@ pub struct SqpSettings {
     pub min_step: f64,
     /// Try a second-order correction when a full step is rejected.
     pub second_order_correction: bool,
+    /// With [`qp_active_set_guess`](Self::qp_active_set_guess): a correction QP that the
+    /// guessed active set does not answer goes to the QP solver (`true`) or is skipped, the
+    /// line search then backtracking from the full step (`false`). The correction only
+    /// repairs the curvature of the constraints along a step already computed, and an
+    /// interior-point solve of it costs as much as the step's own QP.
+    pub second_order_correction_unguessed: bool,
     /// Initial weight of the elastic variables when a QP is infeasible.
     pub elastic_penalty: f64,
     /// Largest weight of the elastic variables.
@@ -170,6 +176,7 @@ impl Default for SqpSettings {
             backtrack: 0.5,
             min_step: 1e-6,
             second_order_correction: true,
+            second_order_correction_unguessed: true,
             elastic_penalty: 1e3,
             elastic_penalty_max: 1e8,
             infeasibility_restart: true,
@@ -298,6 +305,8 @@ impl SqpSettingsBuilder {
         min_step: f64,
         /// See [`SqpSettings::second_order_correction`].
         second_order_correction: bool,
+        /// See [`SqpSettings::second_order_correction_unguessed`].
+        second_order_correction_unguessed: bool,
         /// See [`SqpSettings::elastic_penalty`].
         elastic_penalty: f64,
         /// See [`SqpSettings::elastic_penalty_max`].

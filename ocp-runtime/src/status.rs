@@ -143,6 +143,10 @@ pub struct SolveResult {
     pub elastic_iterations: usize,
     /// Number of second-order-correction QPs (not counted in `sqp_iterations`).
     pub soc_iterations: usize,
+    /// Second-order corrections given up because the guessed active set did not answer their
+    /// QP ([`SqpSettings::second_order_correction_unguessed`](crate::SqpSettings::second_order_correction_unguessed)
+    /// off); counted in `soc_iterations` too.
+    pub skipped_corrections: usize,
     /// Solves restarted from other starting points after a failure
     /// ([`SqpSettings::multistart`](crate::SqpSettings::multistart)); the counters above
     /// include their iterations.
@@ -169,6 +173,7 @@ impl SolveResult {
             guessed_qps: 0,
             elastic_iterations: 0,
             soc_iterations: 0,
+            skipped_corrections: 0,
             restarts: 0,
             best_feasible_iterate: false,
             objective: f64::INFINITY,
@@ -184,6 +189,7 @@ impl SolveResult {
         self.guessed_qps += other.guessed_qps;
         self.elastic_iterations += other.elastic_iterations;
         self.soc_iterations += other.soc_iterations;
+        self.skipped_corrections += other.skipped_corrections;
         self.restarts += other.restarts;
     }
 

@@ -581,52 +581,100 @@ fn rolling_out_the_inputs_makes_the_dynamics_exact() {
     assert!(reported > 0.1, "{reported}");
 }
 
+/// Drives two solvers of `kind` (settings `sa`, `sb`) along the same closed loop of `steps`
+/// steps (warm starts shifted, each step's state from the first solver's input) and asserts
+/// that they end every solve the same way, with the same first input to the tolerances;
+/// `each` sees both results of every step.
+fn twin_closed_loop(
+    kind: Kind,
+    (sa, sb): (SqpSettings, SqpSettings),
+    steps: usize,
+    mut each: impl FnMut(&ocp_runtime::SolveResult, &ocp_runtime::SolveResult),
+) {
+    let (mut a, mut b) = (solver(kind, sa), solver(kind, sb));
+    let p = Di(kind).params([6.0, 0.0], 0.1);
+    a.set_params(&p).unwrap();
+    b.set_params(&p).unwrap();
+    let people = crowd();
+    let mut x = [0.0; 4];
+    for t in 0..steps {
+        for s in [&mut a, &mut b] {
+            s.set_initial_state(&x).unwrap();
+            set_crowd(s, &people, t as f64 * 0.2, 0.2);
+        }
+        let (ra, rb) = (a.solve(), b.solve());
+        assert_eq!(ra.status, rb.status, "{kind:?} step {t}: {ra:?} / {rb:?}");
+        if ra.status.is_ok() {
+            for (ua, ub) in a.input(0).iter().zip(b.input(0)) {
+                assert!((ua - ub).abs() < 1e-5, "{kind:?} step {t}: u0 {ua} / {ub}");
+            }
+        }
+        each(&ra, &rb);
+        x = step(&x, a.input(0), 0.2);
+        for s in [&mut a, &mut b] {
+            s.shift_warm_start();
+        }
+    }
+}
+
 /// The QPs answered from a guessed active set are the QPs Clarabel answers: along a closed
-/// loop (warm starts shifted, each step's state from the solver without the guess), the
-/// solver with the guess ends every solve the same way, with the same first input to the
-/// tolerances, and most of its QPs never reach Clarabel.
+/// loop, the solver with the guess ends every solve as the solver without it does, with the
+/// same first input to the tolerances, and most of its QPs never reach Clarabel.
 #[test]
 fn guessed_active_sets_give_the_interior_point_solutions() {
+    let plain = SqpSettings {
+        qp_active_set_guess: None,
+        ..SqpSettings::default()
+    };
     for kind in [Kind::Ours, Kind::Dcbf] {
-        let plain = SqpSettings {
-            qp_active_set_guess: None,
-            ..SqpSettings::default()
-        };
-        let mut a = solver(kind, plain);
-        let mut b = solver(kind, SqpSettings::default());
-        let p = Di(kind).params([6.0, 0.0], 0.1);
-        a.set_params(&p).unwrap();
-        b.set_params(&p).unwrap();
-        let people = crowd();
-        let mut x = [0.0; 4];
         let (mut qps, mut guessed, mut ipm) = (0, 0, [0, 0]);
-        for t in 0..25 {
-            for s in [&mut a, &mut b] {
-                s.set_initial_state(&x).unwrap();
-                set_crowd(s, &people, t as f64 * 0.2, 0.2);
-            }
-            let (ra, rb) = (a.solve(), b.solve());
-            assert_eq!(ra.status, rb.status, "{kind:?} step {t}: {ra:?} / {rb:?}");
-            if ra.status.is_ok() {
-                for (ua, ub) in a.input(0).iter().zip(b.input(0)) {
-                    assert!((ua - ub).abs() < 1e-5, "{kind:?} step {t}: u0 {ua} / {ub}");
-                }
-            }
+        twin_closed_loop(kind, (plain, SqpSettings::default()), 25, |ra, rb| {
             qps += rb.sqp_iterations + rb.soc_iterations;
             guessed += rb.guessed_qps;
             ipm[0] += ra.qp_iterations;
             ipm[1] += rb.qp_iterations;
-            x = step(&x, a.input(0), 0.2);
-            for s in [&mut a, &mut b] {
-                s.shift_warm_start();
-            }
-        }
+        });
         println!("{kind:?}: {guessed} of {qps} QPs guessed; IPM iterations {ipm:?}");
         assert!(
             2 * guessed > qps,
             "{kind:?}: only {guessed} of {qps} QPs guessed"
         );
         assert!(ipm[1] < ipm[0], "{kind:?}: IPM iterations {ipm:?}");
+    }
+}
+
+/// A second-order correction whose QP the guessed active set does not answer is skipped when
+/// `second_order_correction_unguessed` is off (the line search backtracks instead), and is
+/// never skipped when it is on. The guess may not correct its working set here (`Some(0)`),
+/// so that the corrections' guesses fail now and then. Along the same closed loop both
+/// settings end every solve the same way, with the same first input to the tolerances.
+#[test]
+fn unguessed_corrections_are_skipped_only_when_asked() {
+    let on = SqpSettings {
+        qp_active_set_guess: Some(0),
+        ..SqpSettings::default()
+    };
+    let off = SqpSettings {
+        second_order_correction_unguessed: false,
+        ..on
+    };
+    for kind in [Kind::Ours, Kind::Dcbf] {
+        let (mut skipped, mut corrections) = ([0, 0], 0);
+        twin_closed_loop(kind, (on, off), 60, |ra, rb| {
+            assert!(rb.skipped_corrections <= rb.soc_iterations, "{rb:?}");
+            skipped[0] += ra.skipped_corrections;
+            skipped[1] += rb.skipped_corrections;
+            corrections += rb.soc_iterations;
+        });
+        println!("{kind:?}: skipped corrections {skipped:?} of {corrections}");
+        assert_eq!(
+            skipped[0], 0,
+            "{kind:?}: skipped although the setting is on"
+        );
+        assert!(
+            skipped[1] > 0,
+            "{kind:?}: none of {corrections} corrections skipped"
+        );
     }
 }
 

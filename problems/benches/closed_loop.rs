@@ -97,6 +97,8 @@ struct Stats {
     sqp: usize,
     qp: usize,
     soc: usize,
+    /// Second-order corrections skipped (their QP not answered by the guess).
+    skipped: usize,
     elastic: usize,
     guessed: usize,
     statuses: BTreeMap<String, usize>,
@@ -184,6 +186,7 @@ fn run(
             st.sqp += r.sqp_iterations;
             st.qp += r.qp_iterations;
             st.soc += r.soc_iterations;
+            st.skipped += r.skipped_corrections;
             st.elastic += r.elastic_iterations;
             st.guessed += r.guessed_qps;
             *st.statuses.entry(format!("{:?}", r.status)).or_insert(0) += 1;
@@ -249,6 +252,13 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
     let mut v = vec![
         ("defaults", SqpSettings::default()),
         ("registry::settings()", closed),
+        (
+            "registry::settings() soc unguessed",
+            SqpSettings {
+                second_order_correction_unguessed: true,
+                ..closed
+            },
+        ),
         ("qp_tol 1e-7", b().qp_tol(1e-7).build().unwrap()),
         (
             "registry::settings() max_iter 3",
@@ -367,7 +377,7 @@ fn main() {
          {repeats} repetitions"
     );
     println!(
-        "| variant | solves | median raw | p99 raw | median min | p99 min | max min | SQP it. | IPM it. | guessed QPs | SOC | elastic | statuses | reached | min clearance |"
+        "| variant | solves | median raw | p99 raw | median min | p99 min | max min | SQP it. | IPM it. | guessed QPs | SOC (skipped) | elastic | statuses | reached | min clearance |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for ((name, _), (r, b)) in vars.iter().zip(last.iter_mut().zip(best.iter_mut())) {
@@ -375,7 +385,7 @@ fn main() {
         b.sort();
         let n = r.times.len() as f64;
         println!(
-            "| {name} | {} | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.2} | {:.1} | {:.2} | {} | {} | {:?} | {} | {:.3} m |",
+            "| {name} | {} | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.0} us | {:.2} | {:.1} | {:.2} | {} ({}) | {} | {:?} | {} | {:.3} m |",
             r.times.len(),
             pct(&r.times, 0.5),
             pct(&r.times, 0.99),
@@ -386,6 +396,7 @@ fn main() {
             r.qp as f64 / n,
             r.guessed as f64 / n,
             r.soc,
+            r.skipped,
             r.elastic,
             r.statuses,
             r.reached,

@@ -195,6 +195,12 @@ pub fn tuning(
 /// `Infeasible` only changed S by -0.010 to 0 at twice the time; after every failure, Ours
 /// gained 0 / +0.013 / +0.033 at gamma 0.08 / 0.10 / 0.12, but its mean solve time rose to
 /// 2.0-5.2 ms and the rows took 3.6 times as long, beyond the tables' time budget.
+///
+/// A second-order correction whose QP the guessed active set does not answer is skipped
+/// ([`SqpSettings::second_order_correction_unguessed`] off): in the closed-loop bench of
+/// `docs/performance.md` an interior-point solve of such a correction cost as much as the
+/// step's own QP, and skipping it cut the p99 of a step by a fifth (the same SQP iterations
+/// to within 1 %).
 pub fn settings() -> SqpSettings {
     SqpSettings::builder()
         .tol_stationarity(1e-4)
@@ -203,6 +209,7 @@ pub fn settings() -> SqpSettings {
         .qp_max_step_fraction(0.999)
         .infeasibility_restart(false)
         .multistart(Multistart::Off)
+        .second_order_correction_unguessed(false)
         .build()
         .unwrap_or_default()
 }

@@ -580,6 +580,14 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
             None => false,
         };
+        if soc
+            && !guessed
+            && self.guess.is_some()
+            && !self.settings.second_order_correction_unguessed
+        {
+            res.skipped_corrections += 1;
+            return QpStatus::Failed;
+        }
         let (x, y) = match &self.guess {
             Some(g) if guessed => {
                 res.guessed_qps += 1;

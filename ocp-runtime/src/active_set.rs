@@ -35,6 +35,32 @@ const REFINEMENT_MARGIN: f64 = 1e-3;
 /// A guessed multiplier above this fraction of the largest one puts its row in the guess.
 const ACTIVE_FRACTION: f64 = 1e-6;
 
+/// The data of one QP: `P` (upper triangle, the structure's pattern), `q`, `A`, `b`.
+#[derive(Clone, Copy)]
+struct Data<'a> {
+    p: &'a [f64],
+    q: &'a [f64],
+    a: &'a [f64],
+    b: &'a [f64],
+}
+
+/// Acceptance tolerances: each row's feasibility relative to its own right-hand side, and
+/// stationarity (with the multipliers) in the units of the gradient.
+#[derive(Clone, Copy)]
+struct Tolerance {
+    rows: f64,
+    stationarity: f64,
+}
+
+impl Tolerance {
+    fn times(self, f: f64) -> Tolerance {
+        Tolerance {
+            rows: f * self.rows,
+            stationarity: f * self.stationarity,
+        }
+    }
+}
+
 /// Solves QPs of one structure from a guessed active set; all storage allocated at setup.
 pub struct ActiveSetQp {
     n: usize,
@@ -191,11 +217,16 @@ impl ActiveSetQp {
         // Stationarity in the units of the gradient; each row's feasibility relative to its
         // own right-hand side, so that one far bound does not loosen the test of the others.
         let tol_d = tol * q.iter().fold(1.0f64, |acc, v| acc.max(v.abs()));
+        let qp = Data { p, q, a, b };
+        let accept = Tolerance {
+            rows: tol,
+            stationarity: tol_d,
+        };
         for _ in 0..=self.max_changes.min(self.m) {
-            if !self.solve_working(p, q, a, b, tol, tol_d) {
+            if !self.solve_working(qp, accept) {
                 return false;
             }
-            if !self.stationary_and_on_working_set(p, q, a, b, tol, tol_d) {
+            if !self.stationary_and_on_working_set(qp, accept) {
                 return false;
             }
             // Primal feasibility off the working set, dual feasibility on it (multipliers are
@@ -216,25 +247,17 @@ impl ActiveSetQp {
                 for v in &mut self.y[self.n_zero..] {
                     *v = v.max(0.0);
                 }
-                return self.stationary_and_on_working_set(p, q, a, b, tol, tol_d);
+                return self.stationary_and_on_working_set(qp, accept);
             }
         }
         false
     }
 
     /// Factorises the KKT system of the working set and solves it with iterative refinement
-    /// until the residual is well inside the acceptance tolerances (`tol` relative to each
-    /// row's right-hand side, `tol_d` for stationarity); the result goes to `x`, `y`. False on
-    /// a failed factorisation or a non-finite result.
-    fn solve_working(
-        &mut self,
-        p: &[f64],
-        q: &[f64],
-        a: &[f64],
-        b: &[f64],
-        tol: f64,
-        tol_d: f64,
-    ) -> bool {
+    /// until the residual is well inside the acceptance tolerances `accept`; the result goes
+    /// to `x`, `y`. False on a failed factorisation or a non-finite result.
+    fn solve_working(&mut self, qp: Data<'_>, accept: Tolerance) -> bool {
+        let Data { p, a, .. } = qp;
         let n = self.n;
         self.kkt.fill(0.0);
         for (&k, &v) in self.p_map.iter().zip(p) {
@@ -264,10 +287,8 @@ impl ActiveSetQp {
         self.y.fill(0.0);
         for step in 0..=REFINEMENT_STEPS {
             // Residual of the unregularised system at the current (x, y).
-            self.residual(p, q, a, b);
-            if step > 0
-                && self.residual_within(b, REFINEMENT_MARGIN * tol, REFINEMENT_MARGIN * tol_d)
-            {
+            self.residual(qp);
+            if step > 0 && self.residual_within(qp.b, accept.times(REFINEMENT_MARGIN)) {
                 break;
             }
             self.ldl.solve(&mut self.sol);
@@ -284,7 +305,8 @@ impl ActiveSetQp {
     }
 
     /// `sol = [-q - P x - A_W' y; b_W - A_W x]` (zero on rows off the working set).
-    fn residual(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) {
+    fn residual(&mut self, qp: Data<'_>) {
+        let Data { p, q, a, b } = qp;
         let n = self.n;
         let (top, bottom) = self.sol.split_at_mut(n);
         for (r, v) in top.iter_mut().zip(q) {
@@ -313,30 +335,21 @@ impl ActiveSetQp {
         }
     }
 
-    /// Whether `(x, y)` is stationary (to `tol_d`) and holds each working row as an equality
-    /// (to `tol` relative to its right-hand side).
-    fn stationary_and_on_working_set(
-        &mut self,
-        p: &[f64],
-        q: &[f64],
-        a: &[f64],
-        b: &[f64],
-        tol: f64,
-        tol_d: f64,
-    ) -> bool {
-        self.residual(p, q, a, b);
-        self.residual_within(b, tol, tol_d)
+    /// Whether `(x, y)` is stationary and holds each working row as an equality, to `accept`.
+    fn stationary_and_on_working_set(&mut self, qp: Data<'_>, accept: Tolerance) -> bool {
+        self.residual(qp);
+        self.residual_within(qp.b, accept)
     }
 
-    /// Whether the residual in `sol` (of [`residual`](Self::residual)) is within `tol_d`
-    /// (stationarity) and `tol` relative to each row's right-hand side (the working rows).
-    fn residual_within(&self, b: &[f64], tol: f64, tol_d: f64) -> bool {
+    /// Whether the residual in `sol` (of [`residual`](Self::residual)) is within `tol`:
+    /// stationarity, and each working row relative to its right-hand side.
+    fn residual_within(&self, b: &[f64], tol: Tolerance) -> bool {
         let (top, bottom) = self.sol.split_at(self.n);
-        top.iter().all(|r| r.abs() <= tol_d)
+        top.iter().all(|r| r.abs() <= tol.stationarity)
             && bottom
                 .iter()
                 .zip(b)
-                .all(|(r, bi)| r.abs() <= tol * (1.0 + bi.abs()))
+                .all(|(r, bi)| r.abs() <= tol.rows * (1.0 + bi.abs()))
     }
 
     /// `slack[i] = b_i - A_i x`, the conic slack of every row.

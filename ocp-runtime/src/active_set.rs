@@ -223,10 +223,8 @@ impl ActiveSetQp {
             stationarity: tol_d,
         };
         for _ in 0..=self.max_changes.min(self.m) {
-            if !self.solve_working(qp, accept) {
-                return false;
-            }
-            if !self.stationary_and_on_working_set(qp, accept) {
+            // `solve_working` leaves the residual at its result in `sol`.
+            if !self.solve_working(qp, accept) || !self.residual_within(b, accept) {
                 return false;
             }
             // Primal feasibility off the working set, dual feasibility on it (multipliers are
@@ -255,7 +253,8 @@ impl ActiveSetQp {
 
     /// Factorises the KKT system of the working set and solves it with iterative refinement
     /// until the residual is well inside the acceptance tolerances `accept`; the result goes
-    /// to `x`, `y`. False on a failed factorisation or a non-finite result.
+    /// to `x`, `y` and its residual ([`residual`](Self::residual)) stays in `sol`. False on a
+    /// failed factorisation or a non-finite result.
     fn solve_working(&mut self, qp: Data<'_>, accept: Tolerance) -> bool {
         let Data { p, a, .. } = qp;
         let n = self.n;
@@ -285,10 +284,12 @@ impl ActiveSetQp {
         }
         self.x.fill(0.0);
         self.y.fill(0.0);
+        let mut refined = false;
         for step in 0..=REFINEMENT_STEPS {
             // Residual of the unregularised system at the current (x, y).
             self.residual(qp);
             if step > 0 && self.residual_within(qp.b, accept.times(REFINEMENT_MARGIN)) {
+                refined = true;
                 break;
             }
             self.ldl.solve(&mut self.sol);
@@ -300,6 +301,10 @@ impl ActiveSetQp {
                     *v += s;
                 }
             }
+        }
+        if !refined {
+            // The last correction moved (x, y) after its residual was taken.
+            self.residual(qp);
         }
         self.x.iter().chain(&self.y).all(|v| v.is_finite())
     }

@@ -2,9 +2,10 @@
 //!
 //! For sampled initial states it solves the hard-constrained MPC-D-CBF problem, with the humans
 //! predicted as the controllers predict them (constant velocity, discs spreading at
-//! `registry::PREDICTION_SPREAD`), and records the multipliers of its CBF rows. With the l1 penalty `alpha * sum ||zeta_k||_1`, the dual norm is
-//! the largest absolute multiplier, so the softened problem has the hard problem's solution
-//! wherever that one is feasible if `alpha > max |lambda|`. The largest value over the samples
+//! `registry::PREDICTION_SPREAD`), and records the multipliers of its CBF rows. With the l1
+//! penalty `alpha * sum ||zeta_k||_1`, the dual norm is the largest absolute multiplier, so the
+//! softened problem has the hard problem's solution wherever that one is feasible if
+//! `alpha > max |lambda|`. The largest value over the samples
 //! is printed, per robot and gamma, with the quantiles that show how heavy the tail is.
 //!
 //! Run: `cargo run --release -p problems --bin estimate-alpha [-- SAMPLES]`

@@ -3,7 +3,9 @@
 //! The solver is created at the first solve, from that solve's data (so that Clarabel's
 //! equilibration is computed from representative values), and from then on only updated in
 //! place with `update_P/q/A/b`, which keeps the symbolic factorisation. Presolve is off (it
-//! would forbid updates) and Clarabel's own output is silenced.
+//! would forbid updates) and Clarabel's own output is silenced. Under a time budget
+//! ([`SqpSettings::max_time`]) a termination callback stops an interior-point solve at the
+//! deadline the SQP sets.
 
 use crate::qp::{QpBackend, QpStatus, QpStructure};
 use crate::settings::SqpSettings;
@@ -11,6 +13,41 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// No deadline, in [`Deadline`]'s encoding.
+const NO_DEADLINE: u64 = u64::MAX;
+
+/// A deadline shared with Clarabel's termination callback: nanoseconds after `epoch`.
+#[derive(Clone, Debug)]
+struct Deadline {
+    epoch: Instant,
+    nanos: Arc<AtomicU64>,
+}
+
+impl Deadline {
+    fn new() -> Self {
+        Deadline {
+            epoch: Instant::now(),
+            nanos: Arc::new(AtomicU64::new(NO_DEADLINE)),
+        }
+    }
+
+    fn set(&self, deadline: Option<Instant>) {
+        let nanos = deadline.map_or(NO_DEADLINE, |d| {
+            let after = d.saturating_duration_since(self.epoch).as_nanos();
+            u64::try_from(after).unwrap_or(NO_DEADLINE - 1)
+        });
+        self.nanos.store(nanos, Ordering::Relaxed);
+    }
+
+    fn passed(&self) -> bool {
+        let nanos = self.nanos.load(Ordering::Relaxed);
+        nanos != NO_DEADLINE && self.epoch.elapsed().as_nanos() >= u128::from(nanos)
+    }
+}
 
 /// Clarabel behind [`QpBackend`].
 pub struct ClarabelQp {
@@ -22,6 +59,8 @@ pub struct ClarabelQp {
     /// Owned copies of the data (Clarabel's update methods take sized containers).
     buf: [Vec<f64>; 4],
     iterations: usize,
+    /// The deadline of the following solves, when the settings have a time budget.
+    deadline: Option<Deadline>,
 }
 
 impl ClarabelQp {
@@ -68,7 +107,10 @@ impl ClarabelQp {
             cones.push(SupportedConeT::NonnegativeConeT(st.n_nonneg));
         }
         match DefaultSolver::new(&pm, q, &am, b, &cones, settings) {
-            Ok(s) => {
+            Ok(mut s) => {
+                if let Some(d) = self.deadline.clone() {
+                    s.set_termination_callback(move |_| d.passed());
+                }
                 self.solver = Some(s);
                 true
             }
@@ -92,7 +134,14 @@ impl QpBackend for ClarabelQp {
             x: vec![0.0; n],
             y: vec![0.0; m],
             iterations: 0,
+            deadline: settings.max_time.map(|_| Deadline::new()),
             structure,
+        }
+    }
+
+    fn set_deadline(&mut self, deadline: Option<Instant>) {
+        if let Some(d) = &self.deadline {
+            d.set(deadline);
         }
     }
 
@@ -159,5 +208,54 @@ impl QpBackend for ClarabelQp {
 
     fn iterations(&self) -> usize {
         self.iterations
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    /// min x1^2 + x2^2 - x1  s.t.  x1 + x2 >= 1 (as `-x1 - x2 + s = -1`, `s >= 0`).
+    fn small_qp(settings: &SqpSettings) -> ClarabelQp {
+        let structure = QpStructure {
+            n: 2,
+            m: 1,
+            p_colptr: vec![0, 1, 2],
+            p_rowval: vec![0, 1],
+            a_colptr: vec![0, 1, 2],
+            a_rowval: vec![0, 0],
+            n_zero: 0,
+            n_nonneg: 1,
+        };
+        ClarabelQp::create(structure, settings)
+    }
+
+    fn solve(qp: &mut ClarabelQp) -> QpStatus {
+        qp.solve(&[2.0, 2.0], &[-1.0, 0.0], &[-1.0, -1.0], &[-1.0])
+    }
+
+    #[test]
+    fn a_passed_deadline_stops_the_solve_and_a_lifted_one_lets_it_finish() {
+        let budget = SqpSettings {
+            max_time: Some(Duration::from_secs(1)),
+            ..SqpSettings::default()
+        };
+        let mut qp = small_qp(&budget);
+        qp.set_deadline(Some(Instant::now()));
+        assert_eq!(solve(&mut qp), QpStatus::Failed);
+        qp.set_deadline(None);
+        assert_eq!(solve(&mut qp), QpStatus::Solved);
+        // x = (0.75, 0.25) on the constraint.
+        assert!((qp.primal()[0] - 0.75).abs() < 1e-6, "{:?}", qp.primal());
+        qp.set_deadline(Some(Instant::now() + Duration::from_secs(3600)));
+        assert_eq!(solve(&mut qp), QpStatus::Solved);
+    }
+
+    #[test]
+    fn without_a_budget_a_deadline_is_ignored() {
+        let mut qp = small_qp(&SqpSettings::default());
+        qp.set_deadline(Some(Instant::now()));
+        assert_eq!(solve(&mut qp), QpStatus::Solved);
     }
 }

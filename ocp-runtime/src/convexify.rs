@@ -154,6 +154,20 @@ impl Convexifier {
         (colptr, self.rowval.clone())
     }
 
+    /// `d' P d` for the symmetric matrix `P` whose upper triangle `p` holds (values of
+    /// [`upper_pattern`](Self::upper_pattern)).
+    pub fn quadratic_form(&self, p: &[f64], d: &[f64]) -> f64 {
+        let mut q = 0.0;
+        for j in 0..self.colptr.len() - 1 {
+            for k in self.colptr[j]..self.colptr[j + 1] {
+                let i = self.rowval[k];
+                let w = if i == j { 1.0 } else { 2.0 };
+                q += w * p[k] * d[i] * d[j];
+            }
+        }
+        q
+    }
+
     /// Adds `mu` to every diagonal entry of `out` (values of
     /// [`upper_pattern`](Self::upper_pattern)).
     pub fn shift_diagonal(&self, out: &mut [f64], mu: f64) {

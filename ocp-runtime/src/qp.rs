@@ -17,6 +17,7 @@
 
 use crate::nlp::NlpShape;
 use crate::settings::SqpSettings;
+use std::time::Instant;
 
 /// Fixed structure of one QP: patterns in compressed-column form and the cone sizes.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -64,6 +65,12 @@ pub trait QpBackend {
     fn dual(&self) -> &[f64];
     /// Interior-point iterations of the last solve.
     fn iterations(&self) -> usize;
+    /// The wall-clock instant by which the following solves must return (`None`: no limit).
+    /// A solve still running then stops and reports [`QpStatus::Failed`]. Backends that
+    /// cannot stop early may ignore it: the SQP checks the time after every QP.
+    fn set_deadline(&mut self, deadline: Option<Instant>) {
+        let _ = deadline;
+    }
 }
 
 /// Builds the QP (and elastic QP) values from NLP data; all buffers preallocated.

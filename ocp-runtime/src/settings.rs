@@ -66,7 +66,11 @@ pub struct SettingsError {
 pub struct SqpSettings {
     /// Maximum number of SQP iterations (QP solves) per call.
     pub max_iter: usize,
-    /// Wall-time limit per call, if any.
+    /// Wall-time budget of one call to `solve`, if any. It covers everything the call does:
+    /// SQP iterations, the elastic phase, the multistart and the QP solves (the QP backend
+    /// is stopped at the deadline, [`QpBackend::set_deadline`](crate::QpBackend::set_deadline)).
+    /// When it runs out the call returns
+    /// [`SolveStatus::TimeLimit`](crate::SolveStatus::TimeLimit) with the best point it has.
     pub max_time: Option<Duration>,
     /// Tolerance on the stationarity residual `||grad L||_inf / max(1, ||grad f||_inf / 100)`
     /// (see [`KktResiduals::stationarity`](crate::KktResiduals::stationarity)).
@@ -197,6 +201,45 @@ impl SqpSettings {
         SqpSettingsBuilder {
             s: SqpSettings::default(),
         }
+    }
+
+    /// Settings for model-predictive control in closed loop, where each solve starts warm
+    /// from the previous step's shifted solution and a failed step brakes:
+    /// - stationarity to `1e-4` and complementarity to `1e-5` (the plan is re-solved a control
+    ///   period later, so tighter tolerances buy nothing the robot can use), QPs to `1e-7`
+    ///   with interior-point steps up to 0.999 of the way to the boundary;
+    /// - no bound push before an `Infeasible` verdict and no multistart: a controller
+    ///   answers "no" at once and brakes instead of searching other starts;
+    /// - second-order corrections only where the guessed active set answers their QP.
+    ///
+    /// There is no time budget: see [`real_time`](Self::real_time).
+    pub fn closed_loop() -> SqpSettings {
+        SqpSettings {
+            tol_stationarity: 1e-4,
+            tol_complementarity: 1e-5,
+            qp_tol: 1e-7,
+            qp_max_step_fraction: 0.999,
+            infeasibility_restart: false,
+            multistart: Multistart::Off,
+            second_order_correction_unguessed: false,
+            ..SqpSettings::default()
+        }
+    }
+
+    /// [`closed_loop`](Self::closed_loop) with a wall-clock budget per solve
+    /// ([`max_time`](Self::max_time)): SQP iterations, elastic phase and QP solves together
+    /// return within `budget` (plus the last QP iteration or function evaluation under way),
+    /// with [`SolveStatus::TimeLimit`](crate::SolveStatus::TimeLimit) when it runs out.
+    ///
+    /// # Errors
+    /// A zero budget.
+    pub fn real_time(budget: Duration) -> Result<SqpSettings, SettingsError> {
+        let s = SqpSettings {
+            max_time: Some(budget),
+            ..SqpSettings::closed_loop()
+        };
+        s.validate()?;
+        Ok(s)
     }
 
     /// Checks every value; the builder calls this.
@@ -346,5 +389,27 @@ impl SqpSettingsBuilder {
     pub fn build(self) -> Result<SqpSettings, SettingsError> {
         self.s.validate()?;
         Ok(self.s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_presets_validate_and_real_time_refuses_a_zero_budget() {
+        assert_eq!(SqpSettings::closed_loop().validate(), Ok(()));
+        assert_eq!(SqpSettings::closed_loop().max_time, None);
+        let rt = SqpSettings::real_time(Duration::from_millis(20)).unwrap();
+        assert_eq!(rt.max_time, Some(Duration::from_millis(20)));
+        assert_eq!(
+            SqpSettings {
+                max_time: None,
+                ..rt
+            },
+            SqpSettings::closed_loop()
+        );
+        let e = SqpSettings::real_time(Duration::ZERO).unwrap_err();
+        assert_eq!(e.field, "max_time");
     }
 }

@@ -20,10 +20,11 @@
 
 use crate::model::{ModelLayout, OcpModel};
 use crate::nlp::Nlp;
-use crate::settings::SqpSettings;
+use crate::settings::{SettingsError, SqpSettings};
 use crate::sqp::{inf_violation, ShapeError, SqpSolver};
 use crate::status::{InputError, SolveResult};
 use crate::transcription::{ModelError, OcpNlp};
+use std::time::Duration;
 use thiserror::Error;
 
 /// Why a solver could not be set up.
@@ -214,6 +215,13 @@ impl<M: OcpModel> OcpSolver<M> {
     /// same instant and the same disc, and the shifted multiplier is the better guess.
     pub fn set_cold_first_barrier_rows(&mut self, on: bool) {
         self.cold_first_barrier = on;
+    }
+    /// Replaces the time budget of the following solves (see [`SqpSolver::set_max_time`]).
+    ///
+    /// # Errors
+    /// A zero budget; the settings are then unchanged.
+    pub fn set_max_time(&mut self, budget: Option<Duration>) -> Result<(), SettingsError> {
+        self.sqp.set_max_time(budget)
     }
     /// Forgets the iterate: the next solve starts cold.
     pub fn reset_warm_start(&mut self) {

@@ -20,7 +20,14 @@ pub enum SolveStatus {
     /// every start tried, see [`SqpSettings::multistart`](crate::SqpSettings::multistart));
     /// the iterate left is the first start's.
     Infeasible,
-    /// A non-finite value appeared during evaluation, or the QP solver or line search failed.
+    /// The objective or the iterates grew without bound: an entry or the objective reached
+    /// `1e20`, or ten consecutive full steps along directions where the QP knew no curvature
+    /// kept lowering the objective and growing the iterate. The problem is most likely
+    /// unbounded below. The iterate left is the one the solve started from, never a point of
+    /// the divergence.
+    Diverged,
+    /// A non-finite value appeared during evaluation, or the QP solver or line search failed
+    /// at a feasible iterate. The iterate left is the last one whose values were finite.
     NumericalError,
     /// An input (initial state, parameters, obstacles, bounds) was invalid; nothing was solved.
     InvalidInput,
@@ -154,6 +161,10 @@ pub struct SolveResult {
     /// The returned point is not the last iterate but the best feasible one before it: a limit
     /// stopped the solve at an infeasible iterate (see [`SolveStatus::MaxIterations`]).
     pub best_feasible_iterate: bool,
+    /// The returned point meets every constraint and bound to the feasibility tolerance.
+    /// After a limit ([`SolveStatus::MaxIterations`], [`SolveStatus::TimeLimit`]) this says
+    /// whether the point may be applied.
+    pub feasible: bool,
     /// Objective at the returned point (`NaN` never: infinite when unknown).
     pub objective: f64,
     /// KKT residuals at the returned point and multipliers.
@@ -176,6 +187,7 @@ impl SolveResult {
             skipped_corrections: 0,
             restarts: 0,
             best_feasible_iterate: false,
+            feasible: false,
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Duration::ZERO,

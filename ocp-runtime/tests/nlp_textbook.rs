@@ -1,7 +1,10 @@
 //! Textbook problems through the NLP layer, against their published optima
 //! (Hock & Schittkowski, "Test Examples for Nonlinear Programming Codes", 1981).
 
-use ocp_runtime::{Nlp, NlpShape, SolveStatus, SparsityPattern, SqpSettings, SqpSolver};
+use ocp_runtime::{
+    InputError, Nlp, NlpShape, SolveStatus, SparsityPattern, SqpSettings, SqpSolver,
+};
+use std::time::Duration;
 
 /// A small dense-Hessian NLP defined by closures.
 struct Dense {
@@ -590,4 +593,130 @@ fn a_limit_at_an_infeasible_iterate_returns_the_best_feasible_one() {
         "{:?}",
         s.primal()
     );
+}
+
+/// min -x1^3 - x2  (no constraints, no bounds) from (1, 0): unbounded below, along
+/// directions of negative or no curvature.
+fn unbounded_below(x0: [f64; 2]) -> Dense {
+    Dense::new(
+        2,
+        0,
+        0,
+        &[],
+        &[],
+        &x0,
+        |x| -x[0].powi(3) - x[1],
+        |x, g| g.copy_from_slice(&[-3.0 * x[0] * x[0], -1.0]),
+        |_, _| {},
+        |_, _| {},
+        |x, s, _, h| h.copy_from_slice(&[-6.0 * s * x[0], 0.0, 0.0, 0.0]),
+    )
+}
+
+#[test]
+fn a_nan_in_the_initial_guess_is_invalid_input_bounded_or_not() {
+    // Bounded variable: a projection onto the bounds would silently replace the NaN.
+    let mut nlp = hs71();
+    nlp.x0[2] = f64::NAN;
+    let r = SqpSolver::<_>::new(nlp, settings()).unwrap().solve();
+    assert_eq!(r.status, SolveStatus::InvalidInput, "{r:?}");
+    assert_eq!(
+        r.input_error,
+        Some(InputError::NonFinite {
+            what: "initial guess",
+            index: 2
+        })
+    );
+    assert!(!r.feasible);
+    // Unbounded variable.
+    let mut nlp = unbounded_below([1.0, 0.0]);
+    nlp.x0[1] = f64::INFINITY;
+    let r = SqpSolver::<_>::new(nlp, settings()).unwrap().solve();
+    assert_eq!(r.status, SolveStatus::InvalidInput, "{r:?}");
+    assert_eq!(
+        r.input_error,
+        Some(InputError::NonFinite {
+            what: "initial guess",
+            index: 1
+        })
+    );
+}
+
+#[test]
+fn a_nan_put_into_the_warm_start_is_invalid_input() {
+    let mut s = SqpSolver::<_>::new(hs71(), settings()).unwrap();
+    assert_eq!(s.solve().status, SolveStatus::Solved);
+    s.with_nlp_and_primal(|_, z| z[0] = f64::NAN);
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::InvalidInput, "{r:?}");
+    assert_eq!(
+        r.input_error,
+        Some(InputError::NonFinite {
+            what: "warm start",
+            index: 0
+        })
+    );
+    // A cold start solves again.
+    s.reset_warm_start();
+    assert_eq!(s.solve().status, SolveStatus::Solved);
+}
+
+#[test]
+fn an_unbounded_problem_is_diverged_and_leaves_its_start() {
+    for x0 in [[1.0, 0.0], [0.0, 0.0]] {
+        let mut s = SqpSolver::<_>::new(unbounded_below(x0), settings()).unwrap();
+        let r = s.solve();
+        assert_eq!(r.status, SolveStatus::Diverged, "from {x0:?}: {r:?}");
+        assert_eq!(s.primal(), &x0[..], "the iterate left is the start");
+        assert_eq!(r.objective, -x0[0].powi(3) - x0[1]);
+        assert!(r.sqp_iterations < 50, "{r:?}");
+    }
+}
+
+#[test]
+fn an_infeasible_equality_is_infeasible_from_any_start() {
+    // x1^2 + x2^2 = -1 has no solution; the violation is least at the origin.
+    for x0 in [[0.5, 0.5], [0.0, 0.0], [2.0, -1.0]] {
+        let nlp = Dense::new(
+            2,
+            1,
+            0,
+            &[],
+            &[],
+            &x0,
+            |x| x[0] + x[1],
+            |_, g| g.copy_from_slice(&[1.0, 1.0]),
+            |x, c| c[0] = x[0] * x[0] + x[1] * x[1] + 1.0,
+            |x, j| j.copy_from_slice(&[2.0 * x[0], 2.0 * x[1]]),
+            |_, _, l, h| h.copy_from_slice(&[-2.0 * l[0], 0.0, 0.0, -2.0 * l[0]]),
+        );
+        let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+        let r = s.solve();
+        assert_eq!(r.status, SolveStatus::Infeasible, "from {x0:?}: {r:?}");
+        assert!((r.kkt.feasibility - 1.0).abs() < 1e-3, "{r:?}");
+        assert!(!r.feasible);
+    }
+}
+
+#[test]
+fn a_spent_budget_stops_the_solve_with_time_limit() {
+    let st = SqpSettings::builder()
+        .tol(1e-9)
+        .max_time(Duration::from_nanos(1))
+        .build()
+        .unwrap();
+    let mut s = SqpSolver::<_>::new(hs71(), st).unwrap();
+    let r = s.solve();
+    assert_eq!(r.status, SolveStatus::TimeLimit, "{r:?}");
+    assert_eq!(r.sqp_iterations, 0);
+    // HS71's start (1, 5, 5, 1) violates the equality x'x = 40 (it is 52).
+    assert!(!r.feasible);
+    assert!(s.primal().iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn a_solved_problem_is_feasible() {
+    let r = SqpSolver::<_>::new(hs71(), settings()).unwrap().solve();
+    assert_eq!(r.status, SolveStatus::Solved);
+    assert!(r.feasible, "{r:?}");
 }

@@ -1,7 +1,7 @@
 //! SQP over a sparse [`Nlp`] with a pluggable [`QpBackend`].
 //!
 //! Each iteration linearises the constraints, forms the exact Lagrangian Hessian (or the
-//! objective's only, [`HessianMode::GaussNewton`]) and convexifies it block by block
+//! objective's only, [`HessianMode::GaussNewton`](crate::HessianMode::GaussNewton)) and convexifies it block by block
 //! ([`crate::convexify`]; entries coupling a variable on its bound to others dropped first,
 //! [`SqpSettings::decouple_bounds`]), solves the QP for a step `d` and multipliers, and takes a
 //! backtracking step on the l1 exact-penalty merit `phi = f + nu * theta`, where `theta` is the
@@ -14,7 +14,11 @@
 //! more to a 1000 times tighter tolerance (by a second solver instance, set up at its first
 //! use; the tolerance is not taken below `1e-12`) and the line search repeated: near a
 //! solution the residuals of an inexact QP, weighted by the penalty, can outweigh the predicted
-//! decrease. A second failure ends the solve with [`SolveStatus::NumericalError`].
+//! decrease. A second failure ends the solve with [`SolveStatus::NumericalError`] if the
+//! iterate is feasible; at an infeasible iterate the next iteration solves the elastic QP
+//! instead, so that the elastic phase below judges the violation (a normal step that lowers
+//! no merit is what an iteration meets near a minimiser of the violation whose linearisation
+//! is still consistent).
 //!
 //! When a line search accepts less than half of a normal step, the following normal QPs get
 //! `mu I` added to their convexified Hessian (Levenberg-Marquardt), `mu` growing tenfold per
@@ -46,41 +50,41 @@
 //! repeated from the NLP's other starting points ([`SqpSettings::multistart`]), and the first
 //! that solves is returned.
 //!
+//! An iteration diverges when the objective or an entry of the iterate reaches `1e20`
+//! (IPOPT's rule), or when ten consecutive full steps were blind, their curvature in the QP
+//! no more than twice the floor of the convexification (the QP knew no curvature along them),
+//! while they lowered the objective and grew the iterate: the step length is then set by the
+//! floor alone, and an objective unbounded below is walked down at `1/floor` per step. The
+//! solve ends [`SolveStatus::Diverged`] at its starting point.
+//!
+//! When [`SqpSettings::max_time`] is set, the deadline is handed to the QP backend, which
+//! stops there, and checked at every iteration and after every QP; the solve then ends
+//! [`SolveStatus::TimeLimit`] as at the iteration limit.
+//!
 //! Iterates stay inside the variable bounds (the start is projected onto them and every step
-//! is a convex combination), so bounds never enter the merit function.
+//! is a convex combination), so bounds never enter the merit function. A start with a
+//! non-finite entry is refused ([`SolveStatus::InvalidInput`]) rather than projected.
 
 use crate::active_set::ActiveSetQp;
 use crate::clarabel_qp::ClarabelQp;
 use crate::convexify::Convexifier;
 use crate::nlp::{Nlp, NlpShape};
 use crate::qp::{QpAssembly, QpBackend, QpStatus};
-use crate::settings::{EigenvalueFix, HessianMode, Multistart, SqpMode, SqpSettings};
+use crate::settings::{Multistart, SettingsError, SqpMode, SqpSettings};
 use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use thiserror::Error;
 
 mod best;
 mod infeasibility;
+mod iteration;
 mod kkt;
 mod multistart;
 mod step;
 
 use best::{BestFeasible, SavedIterate};
-use infeasibility::VIOLATION_KKT_TOL;
 use kkt::all_finite;
 pub use kkt::{inf_violation, kkt_residuals, l1_violation};
-
-/// A normal step accepted at less than this length raises the step regularisation.
-const REGULARIZE_BELOW: f64 = 0.5;
-/// Growth (after a short step) and decay (after a full step) of the step regularisation.
-const REGULARIZATION_FACTOR: f64 = 10.0;
-/// An elastic iteration stalls when the violation falls by less than this fraction.
-const STALL_DECREASE: f64 = 1e-3;
-/// Consecutive stalled elastic iterations after which the violation counts as minimised.
-const STALL_ITERATIONS: usize = 10;
-/// Consecutive line searches that shorten the step after which bound decoupling is switched
-/// off for the rest of the solve (see [`SqpSettings::decouple_bounds`]).
-const DECOUPLING_SHORT_STEPS: usize = 5;
 
 /// The NLP's structure is inconsistent; the message says how.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
@@ -124,6 +128,8 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     bs: Vec<f64>,
     /// The iterate of an `Infeasible` verdict, kept while the multistart runs.
     keep: SavedIterate,
+    /// The iterate each start began from (left by a diverging solve).
+    start: SavedIterate,
     /// The feasible iterate with the lowest objective in the current start (see `best`).
     best: BestFeasible,
     f: f64,
@@ -176,6 +182,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             r: vec![0.0; n],
             bs: vec![0.0; m + nl + nu],
             keep: SavedIterate::new(n, m, nl, nu),
+            start: SavedIterate::new(n, m, nl, nu),
             best: BestFeasible::new(n, m, nl, nu),
             f: f64::INFINITY,
             warm: false,
@@ -216,6 +223,22 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// Multipliers of the upper bounds, in the order of `shape().upper_bounded`.
     pub fn upper_bound_multipliers(&self) -> &[f64] {
         &self.muu
+    }
+    /// Replaces the time budget of the following solves ([`SqpSettings::max_time`]), e.g. to
+    /// give a solve what is left of a control period. The QP solves are stopped at the
+    /// deadline only when the solver was created with a budget; otherwise the budget is
+    /// checked between them.
+    ///
+    /// # Errors
+    /// A zero budget; the settings are then unchanged.
+    pub fn set_max_time(&mut self, budget: Option<Duration>) -> Result<(), SettingsError> {
+        let s = SqpSettings {
+            max_time: budget,
+            ..self.settings
+        };
+        s.validate()?;
+        self.settings = s;
+        Ok(())
     }
     /// Forgets the iterate: the next solve starts from the NLP's initial guess.
     pub fn reset_warm_start(&mut self) {
@@ -296,259 +319,12 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             res = self.multistart(t0, res, from_guess);
         }
         res.solve_time = t0.elapsed();
+        res.feasible = res.status != SolveStatus::InvalidInput
+            && res.kkt.feasibility <= self.settings.tol_feasibility;
         if !res.objective.is_finite() {
             res.objective = f64::INFINITY;
         }
         res
-    }
-
-    fn solve_inner(&mut self, t0: Instant) -> SolveResult {
-        let st = self.settings;
-        let mut res = SolveResult::empty(SolveStatus::MaxIterations);
-        self.nlp.bounds(&mut self.lo, &mut self.up);
-        if let Some(e) = self.check_bounds() {
-            return SolveResult::invalid(e);
-        }
-        if !self.warm {
-            self.nlp.initial_guess(&mut self.z);
-            self.lam.fill(0.0);
-            self.mul.fill(0.0);
-            self.muu.fill(0.0);
-        }
-        self.project();
-        self.best.clear();
-        // From here on the stored iterate is meaningful even if the solve fails.
-        self.warm = true;
-        if !self.eval_first_order() {
-            res.status = SolveStatus::NumericalError;
-            return res;
-        }
-        res.objective = self.f;
-        let mut nu = st.penalty_init;
-        let mut w_el = st.elastic_penalty;
-        // Infeasibility handling: one bound push per solve, and the stall counter of the
-        // elastic phase (consecutive elastic iterations without relative progress).
-        let mut pushed = false;
-        let mut stall = 0usize;
-        let mut theta_prev = f64::INFINITY;
-        // Consecutive shortened steps with bound decoupling; at the limit it stays off.
-        let mut short_steps = 0usize;
-        // Step regularisation added to the QP Hessian's diagonal (normal QPs only).
-        let mut reg = 0.0f64;
-        let (n, m) = (self.shape.n, self.shape.m());
-        let (nl, nu_b) = (self.lo.len(), self.up.len());
-        loop {
-            let kkt = self.residuals(false);
-            res.kkt = kkt;
-            if self.converged(&kkt) && st.mode == SqpMode::Full {
-                res.status = SolveStatus::Solved;
-                return res;
-            }
-            if st.mode == SqpMode::Full {
-                self.offer_best(kkt.feasibility);
-            }
-            let limit = if res.sqp_iterations >= st.max_iter {
-                Some(SolveStatus::MaxIterations)
-            } else if st.max_time.is_some_and(|t| t0.elapsed() >= t) {
-                Some(SolveStatus::TimeLimit)
-            } else {
-                None
-            };
-            if let Some(status) = limit {
-                res.status = if self.fall_back_to_best(&mut res) {
-                    status
-                } else {
-                    SolveStatus::NumericalError
-                };
-                return res;
-            }
-            // Hessian and convexification (plus the step regularisation of normal QPs).
-            let lam: &[f64] = match st.hessian {
-                HessianMode::Exact => &self.lam,
-                HessianMode::GaussNewton => &self.zeros,
-            };
-            self.nlp.hessian(&self.z, 1.0, lam, &mut self.hess);
-            if !all_finite(&self.hess) {
-                res.status = SolveStatus::NumericalError;
-                return res;
-            }
-            let mirror = st.eigenvalue_fix == EigenvalueFix::Mirror;
-            let decoupled = st.decouple_bounds && short_steps < DECOUPLING_SHORT_STEPS;
-            let on_bound: &[bool] = if decoupled {
-                self.mark_on_bound();
-                &self.on_bound
-            } else {
-                &[]
-            };
-            self.conv.convexify_decoupled(
-                &self.hess,
-                on_bound,
-                st.min_eigenvalue,
-                mirror,
-                &mut self.pv,
-            );
-            if reg > 0.0 {
-                self.conv.shift_diagonal(&mut self.pv, reg);
-            }
-            // QP, elastic if needed.
-            self.asm
-                .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
-            let status = self.solve_normal_qp(false, &mut res);
-            res.sqp_iterations += 1;
-            let mut theta_lin = 0.0;
-            let elastic = status != QpStatus::Solved;
-            if elastic {
-                // The violation is minimised with the coupled Hessian: the elastic steps leave
-                // the bounds more often than they keep them.
-                if decoupled || reg > 0.0 {
-                    self.conv
-                        .convexify(&self.hess, st.min_eigenvalue, mirror, &mut self.pv);
-                }
-                self.asm.fill_elastic(
-                    &self.z, &self.g, &self.c, &self.jac, &self.lo, &self.up, w_el,
-                );
-                let s2 = self
-                    .qp_el
-                    .solve(&self.pv, &self.asm.q_el, &self.asm.a_el, &self.asm.b_el);
-                res.qp_iterations += self.qp_el.iterations();
-                res.elastic_iterations += 1;
-                if s2 != QpStatus::Solved {
-                    res.status = SolveStatus::NumericalError;
-                    return res;
-                }
-                self.d.copy_from_slice(&self.qp_el.primal()[..n]);
-                self.lq.copy_from_slice(&self.qp_el.dual()[..m + nl + nu_b]);
-                theta_lin = self.asm.elastic_violation(self.qp_el.primal());
-            }
-            // Convergence with the QP multipliers at the current point.
-            let kkt_qp = self.residuals(true);
-            if self.converged(&kkt_qp) && st.mode == SqpMode::Full {
-                self.take_qp_multipliers(1.0);
-                res.kkt = kkt_qp;
-                res.status = SolveStatus::Solved;
-                return res;
-            }
-            let theta = l1_violation(&self.c, self.shape.m_eq);
-            if elastic {
-                let theta_inf = inf_violation(&self.c, self.shape.m_eq);
-                stall = if theta > (1.0 - STALL_DECREASE) * theta_prev {
-                    stall + 1
-                } else {
-                    0
-                };
-                theta_prev = theta;
-                if theta_inf > st.tol_feasibility {
-                    let (vs, vc) = self.violation_kkt(w_el);
-                    let jscale = self.jac.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-                    // First-order point of the violation (see `violation_kkt`).
-                    let kkt_point = vs <= VIOLATION_KKT_TOL * jscale
-                        && vc <= VIOLATION_KKT_TOL * theta.max(1.0);
-                    // The linearised violation cannot be reduced although the objective no
-                    // longer matters in the elastic QP (largest weight).
-                    let no_decrease = w_el >= st.elastic_penalty_max
-                        && theta - theta_lin <= 1e-6 * theta.max(1.0);
-                    let stalled = stall >= STALL_ITERATIONS;
-                    if kkt_point || no_decrease || stalled {
-                        if !pushed && st.infeasibility_restart {
-                            // Once per solve: the iterate may sit on a degenerate point of
-                            // the violation (e.g. on a bound where the linearisation loses
-                            // rank); restart from a point strictly inside the bounds.
-                            pushed = true;
-                            self.push_into_bounds();
-                            self.lam.fill(0.0);
-                            self.mul.fill(0.0);
-                            self.muu.fill(0.0);
-                            nu = st.penalty_init;
-                            w_el = st.elastic_penalty;
-                            stall = 0;
-                            theta_prev = f64::INFINITY;
-                            if !self.eval_first_order() {
-                                res.status = SolveStatus::NumericalError;
-                                return res;
-                            }
-                            res.objective = self.f;
-                            continue;
-                        }
-                        // The point (locally) minimises the violation: accept the elastic
-                        // multipliers and report infeasibility.
-                        self.take_qp_multipliers(1.0);
-                        res.kkt = self.residuals(false);
-                        res.status = SolveStatus::Infeasible;
-                        return res;
-                    }
-                }
-                nu = nu.max(w_el);
-                w_el = (w_el * 10.0).min(st.elastic_penalty_max);
-            } else {
-                stall = 0;
-                // Leaving the elastic phase: its weight (up to `elastic_penalty_max`) is no
-                // longer needed in the merit function, where it would let rounding-level
-                // constraint residuals outweigh the objective; the multipliers set it again.
-                if theta_prev.is_finite() {
-                    nu = st.penalty_init;
-                }
-                theta_prev = f64::INFINITY;
-            }
-            nu = nu.max(st.penalty_margin * self.qp_multiplier_max());
-            if st.mode == SqpMode::Rti {
-                self.zt.copy_from_slice(&self.z);
-                for (a, b) in self.zt.iter_mut().zip(&self.d) {
-                    *a += b;
-                }
-                self.f = self.nlp.objective(&self.zt);
-                std::mem::swap(&mut self.z, &mut self.zt);
-                self.take_qp_multipliers(1.0);
-                if !self.eval_first_order() {
-                    res.status = SolveStatus::NumericalError;
-                    return res;
-                }
-                res.objective = self.f;
-                res.kkt = self.residuals(false);
-                res.status = if elastic && theta_lin > st.tol_feasibility {
-                    SolveStatus::Infeasible
-                } else {
-                    SolveStatus::Solved
-                };
-                return res;
-            }
-            // Line search on the l1 merit; if it fails on a normal QP's step, once more with
-            // the step of a QP solved to a tighter tolerance.
-            let mut alpha = self.line_search(nu, theta, theta_lin, elastic, &mut res);
-            if alpha.is_none() && !elastic && self.tight_step(&mut res) {
-                nu = nu.max(st.penalty_margin * self.qp_multiplier_max());
-                alpha = self.line_search(nu, theta, theta_lin, elastic, &mut res);
-            }
-            let Some(alpha) = alpha else {
-                res.status = if elastic {
-                    SolveStatus::Infeasible
-                } else {
-                    SolveStatus::NumericalError
-                };
-                return res;
-            };
-            if decoupled {
-                short_steps = if alpha < 1.0 { short_steps + 1 } else { 0 };
-            }
-            let r0 = st.step_regularization;
-            if r0 > 0.0 && !elastic {
-                if alpha < REGULARIZE_BELOW {
-                    reg = (reg * REGULARIZATION_FACTOR).max(r0);
-                } else if alpha == 1.0 {
-                    reg /= REGULARIZATION_FACTOR;
-                    if reg < r0 {
-                        reg = 0.0;
-                    }
-                }
-            }
-            std::mem::swap(&mut self.z, &mut self.zt);
-            self.project();
-            self.take_qp_multipliers(alpha);
-            if !self.eval_first_order() {
-                res.status = SolveStatus::NumericalError;
-                return res;
-            }
-            res.objective = self.f;
-        }
     }
 
     /// Solves the normal QP at the current data, first from a guessed active set if the

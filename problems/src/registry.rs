@@ -109,10 +109,9 @@ pub fn base_tuning(robot: Robot) -> Vec<ParamValue> {
     t
 }
 
-/// The MPC robot's speed bound (m/s), below CrowdNav's preferred speed of 1 m/s: chosen on
-/// 300 training cases, where it gave both robots their best success at gamma 0.08 and, before
-/// the prediction spread, a navigation time within 0.6 s of the paper's; re-checked with the
-/// spread on 1000 training cases (`docs/controllers.md`).
+/// The MPC robot's speed bound (m/s), below CrowdNav's preferred speed of 1 m/s: the best
+/// success of "Ours" at gamma 0.08 summed over both robots on CrowdNav's training cases
+/// (`docs/controllers.md`).
 pub const SPEED_LIMIT: f64 = 0.8;
 /// Safety margin of MPC-DC (paper: epsilon = 0.2).
 pub const DC_MARGIN: f64 = 0.2;
@@ -124,13 +123,13 @@ pub const ROBOT_RADIUS: f64 = 0.3;
 /// straight relative-motion segment of each step. Two endpoints at distance `R` whose chord is
 /// `L` long keep the chord at `sqrt(R^2 - L^2/4)`; with the largest relative displacement per step
 /// `L = (1 + 1) m/s * 0.2 s = 0.4 m` and `R - 0.3 - 0.3 >= 0.035`, the chord stays outside the
-/// 0.6 m collision distance. Measured on 40 cases (Ours, gamma 0.1): S 0.75 -> 0.85.
+/// 0.6 m collision distance. On 40 cases (Ours, gamma 0.1) S is 0.85 with it, 0.75 without.
 pub const SAMPLING_MARGIN: f64 = 0.035;
 /// D-GCBF decay rate `eta` of "Ours": 1, the one-step safeguard `h(x_1) >= 0`.
 ///
-/// Measured on 40 cases (gamma 0.1): eta 0.3 / 0.6 / 1.0 gave S 0.85 / 0.875 / 0.90 with
-/// FS 0.35 / 0.20 / 0.10: a tighter single-step constraint is infeasible more often, and every
-/// infeasible step brakes the robot in the humans' way.
+/// A tighter single-step constraint is infeasible more often, and every infeasible step brakes
+/// the robot in the humans' way; smaller values gain nothing on the training cases
+/// (`docs/controllers.md`).
 pub const ETA: f64 = 1.0;
 /// Spread of the predicted humans' discs ([`crate::prediction`]): each grows by 0.25 times the
 /// human's speed per second of prediction beyond the first stage, 0.45 m at the end of the
@@ -180,27 +179,20 @@ pub fn tuning(
 /// 1e-3 (p99) of the fully converged one. See `docs/performance.md`.
 ///
 /// No restart from inside the bounds before an `Infeasible` verdict
-/// ([`SqpSettings::infeasibility_restart`]). Measured in CrowdNav (500 cases, gamma 0.10):
-/// dropping it changed the outcome of no episode of Ours (unicycle) or MPC-D-CBF (double
-/// integrator), of 1 of unicycle MPC-D-CBF (S 0.468 -> 0.470) and of 8 of unicycle MPC-DC (S
-/// 0.400 both times), and cut the mean solve time of the hard controllers by 10-18 %: an
-/// infeasible verdict takes 7-13 instead of 12-18 SQP iterations.
+/// ([`SqpSettings::infeasibility_restart`]): without it an infeasible verdict takes fewer SQP
+/// iterations, which saves the hard controllers 10-18 % of their solve time while changing
+/// their success by at most one episode per row (`docs/performance.md`).
 ///
 /// No multistart either ([`SqpSettings::multistart`]): a failed solve brakes at once, as
-/// with the paper's single-start IPOPT. Measured on 300 training cases (`--phase train`),
-/// against `Off` in the same session: on the double integrator, restarts before `Infeasible`
-/// verdicts left Ours and SCMPC-CBF unchanged, raised MPC-DC's S from 0.663 to 0.730, lowered
-/// MPC-D-CBF's by up to 0.030 and took the table from 97 s to 175 s; restarts after every
-/// failure moved Ours by at most +0.004. On the unicycle (MPC-DC and Ours), restarts before
-/// `Infeasible` only changed S by -0.010 to 0 at twice the time; after every failure, Ours
-/// gained 0 / +0.013 / +0.033 at gamma 0.08 / 0.10 / 0.12, but its mean solve time rose to
-/// 2.0-5.2 ms and the rows took 3.6 times as long, beyond the tables' time budget.
+/// with the paper's single-start IPOPT. Restarts help the hard baselines most, leave "Ours"
+/// at gamma 0.08 as it is, and would take the tables past their time budget
+/// (`docs/controllers.md`).
 ///
 /// A second-order correction whose QP the guessed active set does not answer is skipped
 /// ([`SqpSettings::second_order_correction_unguessed`] off): in the closed-loop bench of
 /// `docs/performance.md` an interior-point solve of such a correction cost as much as the
-/// step's own QP, and skipping it cut the p99 of a step by a fifth (the same SQP iterations
-/// to within 1 %).
+/// step's own QP, and skipping it lowers the p99 of a step by about a fifth (the same SQP
+/// iterations to within 1 %).
 pub fn settings() -> SqpSettings {
     SqpSettings::builder()
         .tol_stationarity(1e-4)
@@ -223,14 +215,12 @@ pub fn settings_for(mode: SqpMode) -> SqpSettings {
 /// The SQP iteration limit of the softened controllers (SCMPC-CBF and Ours), against the
 /// runtime's 50 for the hard ones.
 ///
-/// A softened problem is always feasible, so a solve stopped by the limit is only cut short.
-/// With 50, 9 of SCMPC-CBF's 1500 double-integrator episodes of Table I met such a solve
-/// (each 1e-6 to 5e-5 outside the speed limit, a solver failure); with 100, 2 remained (the
-/// changed trajectories meet others); with 200, none on Table I, Table II or 300 training
-/// cases, no episode's outcome changed, and the longest step of a softened controller rose
-/// from 38 to 64 ms (unicycle Ours), within the 200 ms control period (`docs/results.md`).
+/// A softened problem is always feasible, so a solve stopped by the limit is only cut short:
+/// at 50 such solves end 1e-6 to 5e-5 outside the double integrator's speed limit, a solver
+/// failure; at 200 none remain on Table I, Table II or the training cases, and the longest
+/// step stays within the 200 ms control period (`docs/controllers.md`).
 /// The hard controllers keep 50: there a long solve mostly ends in an infeasibility
-/// verdict, and 100 doubled MPC-D-CBF's longest step to 181 ms.
+/// verdict, and a limit of 100 brings MPC-D-CBF's longest step to 181 ms.
 pub const SOFT_ITERATION_LIMIT: usize = 200;
 
 /// `settings` as controller `kind` runs them: for the softened kinds (SCMPC-CBF, Ours) with the

@@ -91,7 +91,7 @@ pub struct SqpSettings {
     /// one of its bounds (to `tol_feasibility`, relative to `max(1, |bound|)`) to other
     /// variables. Where the bound stays active these entries do not act, and the curvature of
     /// the other variables is then kept exactly instead of being clipped (a unicycle at rest,
-    /// `v = 0` on its bound: the `v`-`theta` coupling of `v cos(theta)` made the block
+    /// `v = 0` on its bound: the `v`-`theta` coupling of `v cos(theta)` makes the block
     /// indefinite). Elastic QPs use the coupled Hessian, and after 5 consecutive line searches
     /// that had to shorten the step the solve goes on without decoupling.
     pub decouple_bounds: bool,

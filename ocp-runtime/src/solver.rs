@@ -207,12 +207,13 @@ impl<M: OcpModel> OcpSolver<M> {
     ///
     /// Turn it on when the obstacles' predicted discs grow along the horizon (as with
     /// `problems::prediction`'s spread, which starts at stage 1). The shifted stage-0 row is
-    /// then looser than the row whose multiplier it would inherit, and that multiplier put it
-    /// into the guessed active set ([`SqpSettings::qp_active_set_guess`](crate::SqpSettings::qp_active_set_guess))
-    /// where the QP's solution leaves it inactive: the working set became inconsistent and the
-    /// first QP of most steps went to Clarabel (a 3x faster median solve with it on, measured
-    /// in `docs/performance.md`). With constant radii the row and its predecessor describe the
-    /// same instant and the same disc, and the shifted multiplier is the better guess.
+    /// then looser than the row whose multiplier it would inherit, and that multiplier would
+    /// put it into the guessed active set
+    /// ([`SqpSettings::qp_active_set_guess`](crate::SqpSettings::qp_active_set_guess)) where
+    /// the QP's solution leaves it inactive: the working set becomes inconsistent and the
+    /// first QP of the step goes to Clarabel. With constant radii the row and its predecessor
+    /// describe the same instant and the same disc, and the shifted multiplier is the better
+    /// guess.
     pub fn set_cold_first_barrier_rows(&mut self, on: bool) {
         self.cold_first_barrier = on;
     }

@@ -1,7 +1,8 @@
 //! SQP over a sparse [`Nlp`] with a pluggable [`QpBackend`].
 //!
 //! Each iteration linearises the constraints, forms the exact Lagrangian Hessian (or the
-//! objective's only, [`HessianMode::GaussNewton`](crate::HessianMode::GaussNewton)) and convexifies it block by block
+//! objective's only, [`HessianMode::GaussNewton`](crate::HessianMode::GaussNewton)) and
+//! convexifies it block by block
 //! ([`crate::convexify`]; entries coupling a variable on its bound to others dropped first,
 //! [`SqpSettings::decouple_bounds`]), solves the QP for a step `d` and multipliers, and takes a
 //! backtracking step on the l1 exact-penalty merit `phi = f + nu * theta`, where `theta` is the

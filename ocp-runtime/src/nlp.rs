@@ -10,6 +10,53 @@
 //! convention holds for every multiplier this crate reports.
 //!
 //! Absent bounds are simply not listed: no infinities are ever used.
+//!
+//! # Example
+//!
+//! `min (x1 - 2)^2 + (x2 - 1)^2` subject to `x2 - x1^2 >= 0` and `2 - x1 - x2 >= 0`, whose
+//! solution is `(1, 1)` with multipliers `(2/3, 2/3)`:
+//!
+//! ```
+//! use ocp_runtime::{Nlp, NlpShape, SolveStatus, SparsityPattern, SqpSettings, SqpSolver};
+//!
+//! struct Textbook {
+//!     shape: NlpShape,
+//!     dense: [f64; 4],
+//! }
+//!
+//! impl Nlp for Textbook {
+//!     fn shape(&self) -> &NlpShape {
+//!         &self.shape
+//!     }
+//!     fn bounds(&self, _lower: &mut [f64], _upper: &mut [f64]) {}
+//!     fn objective(&mut self, x: &[f64]) -> f64 {
+//!         (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2)
+//!     }
+//!     fn gradient(&mut self, x: &[f64], g: &mut [f64]) {
+//!         g.copy_from_slice(&[2.0 * (x[0] - 2.0), 2.0 * (x[1] - 1.0)]);
+//!     }
+//!     fn constraints(&mut self, x: &[f64], c: &mut [f64]) {
+//!         c.copy_from_slice(&[x[1] - x[0] * x[0], 2.0 - x[0] - x[1]]);
+//!     }
+//!     fn jacobian(&mut self, x: &[f64], jac: &mut [f64]) {
+//!         // Row-major 2 x 2, read out in the pattern's (column) order.
+//!         self.dense = [-2.0 * x[0], 1.0, -1.0, -1.0];
+//!         self.shape.jacobian.gather_row_major(&self.dense, jac);
+//!     }
+//!     fn hessian(&mut self, _x: &[f64], sigma: f64, lambda: &[f64], hess: &mut [f64]) {
+//!         // Hessian of sigma f - lambda' c: only c1 = x2 - x1^2 is curved.
+//!         self.dense = [2.0 * sigma + 2.0 * lambda[0], 0.0, 0.0, 2.0 * sigma];
+//!         self.shape.hessian.gather_row_major(&self.dense, hess);
+//!     }
+//! }
+//!
+//! let nlp = Textbook { shape: NlpShape::dense(2, 0, 2), dense: [0.0; 4] };
+//! let mut solver = SqpSolver::new(nlp, SqpSettings::default()).expect("a valid shape");
+//! let result = solver.solve();
+//! assert_eq!(result.status, SolveStatus::Solved);
+//! assert!((solver.primal()[0] - 1.0).abs() < 1e-6 && (solver.primal()[1] - 1.0).abs() < 1e-6);
+//! assert!((solver.multipliers()[0] - 2.0 / 3.0).abs() < 1e-6);
+//! ```
 
 use std::ops::Range;
 
@@ -60,6 +107,56 @@ impl SparsityPattern {
         (pat, map)
     }
 
+    /// Every entry of an `nrows x ncols` matrix, in compressed-column order.
+    pub fn dense(nrows: usize, ncols: usize) -> Self {
+        SparsityPattern {
+            nrows,
+            ncols,
+            rows: (0..ncols).flat_map(|_| 0..nrows).collect(),
+            cols: (0..ncols)
+                .flat_map(|c| std::iter::repeat_n(c, nrows))
+                .collect(),
+        }
+    }
+
+    /// The lower triangle (`row >= col`) of an `n x n` matrix, in compressed-column order: the
+    /// pattern of a dense Hessian.
+    pub fn lower_triangle(n: usize) -> Self {
+        let coords = (0..n).flat_map(|c| (c..n).map(move |r| (r, c)));
+        let (rows, cols) = coords.unzip();
+        SparsityPattern {
+            nrows: n,
+            ncols: n,
+            rows,
+            cols,
+        }
+    }
+
+    /// Reads the pattern's entries out of a dense row-major `nrows x ncols` matrix, in the
+    /// pattern's order: `out[k] = dense[rows[k] * ncols + cols[k]]`.
+    ///
+    /// # Panics
+    /// If `dense` is shorter than `nrows * ncols` or `out` shorter than [`nnz`](Self::nnz).
+    pub fn gather_row_major(&self, dense: &[f64], out: &mut [f64]) {
+        for ((o, &r), &c) in out.iter_mut().zip(&self.rows).zip(&self.cols) {
+            *o = dense[r * self.ncols + c];
+        }
+    }
+
+    /// Sums values given per coordinate, in the order the coordinates were passed to
+    /// [`from_coords`](Self::from_coords), into the pattern's order with the map it returned
+    /// (repeated coordinates add up).
+    ///
+    /// # Panics
+    /// If `map` and `values` differ in length or `map` points past `out`.
+    pub fn scatter(map: &[usize], values: &[f64], out: &mut [f64]) {
+        assert_eq!(map.len(), values.len(), "one value per coordinate");
+        out.fill(0.0);
+        for (&k, &v) in map.iter().zip(values) {
+            out[k] += v;
+        }
+    }
+
     /// True if the entries are in strict compressed-column order and inside the matrix.
     pub fn is_valid(&self) -> bool {
         self.rows.len() == self.cols.len()
@@ -100,6 +197,54 @@ pub struct NlpShape {
 }
 
 impl NlpShape {
+    /// A shape with these patterns, no bounds and one block over all variables.
+    pub fn new(
+        n: usize,
+        m_eq: usize,
+        m_in: usize,
+        jacobian: SparsityPattern,
+        hessian: SparsityPattern,
+    ) -> Self {
+        NlpShape {
+            n,
+            m_eq,
+            m_in,
+            lower_bounded: Vec::new(),
+            upper_bounded: Vec::new(),
+            jacobian,
+            hessian,
+            blocks: vec![0..n],
+        }
+    }
+
+    /// A shape with a dense Jacobian, a dense (lower-triangle) Hessian, no bounds and one
+    /// block.
+    pub fn dense(n: usize, m_eq: usize, m_in: usize) -> Self {
+        let jacobian = SparsityPattern::dense(m_eq + m_in, n);
+        Self::new(n, m_eq, m_in, jacobian, SparsityPattern::lower_triangle(n))
+    }
+
+    /// The same shape with lower bounds on the variables `vars` (strictly increasing).
+    #[must_use]
+    pub fn with_lower_bounds(mut self, vars: Vec<usize>) -> Self {
+        self.lower_bounded = vars;
+        self
+    }
+
+    /// The same shape with upper bounds on the variables `vars` (strictly increasing).
+    #[must_use]
+    pub fn with_upper_bounds(mut self, vars: Vec<usize>) -> Self {
+        self.upper_bounded = vars;
+        self
+    }
+
+    /// The same shape with the block partition `blocks` (see [`NlpShape::blocks`]).
+    #[must_use]
+    pub fn with_blocks(mut self, blocks: Vec<Range<usize>>) -> Self {
+        self.blocks = blocks;
+        self
+    }
+
     /// Total constraint rows.
     pub fn m(&self) -> usize {
         self.m_eq + self.m_in
@@ -188,5 +333,48 @@ pub trait Nlp {
     fn restart_point(&mut self, index: usize, z: &mut [f64]) {
         let _ = index;
         self.initial_guess(z);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dense_and_lower_triangle_patterns_are_valid_and_complete() {
+        let d = SparsityPattern::dense(2, 3);
+        assert!(d.is_valid());
+        assert_eq!(d.rows, [0, 1, 0, 1, 0, 1]);
+        assert_eq!(d.cols, [0, 0, 1, 1, 2, 2]);
+        let l = SparsityPattern::lower_triangle(3);
+        assert!(l.is_valid());
+        assert_eq!(l.rows, [0, 1, 2, 1, 2, 2]);
+        assert_eq!(l.cols, [0, 0, 0, 1, 1, 2]);
+        assert_eq!(NlpShape::dense(3, 1, 1).validate(), Ok(()));
+        assert_eq!(NlpShape::dense(3, 1, 1).blocks, vec![0..3]);
+    }
+
+    #[test]
+    fn gather_reads_column_order_and_scatter_sums_repeats() {
+        let d = SparsityPattern::dense(2, 2);
+        let mut out = [0.0; 4];
+        d.gather_row_major(&[1.0, 2.0, 3.0, 4.0], &mut out);
+        assert_eq!(out, [1.0, 3.0, 2.0, 4.0]);
+        let (p, map) = SparsityPattern::from_coords(2, 2, &[(1, 1), (0, 0), (1, 1)]);
+        let mut vals = [9.0; 2];
+        SparsityPattern::scatter(&map, &[1.0, 2.0, 0.5], &mut vals);
+        assert_eq!((p.rows, p.cols), (vec![0, 1], vec![0, 1]));
+        assert_eq!(vals, [2.0, 1.5]);
+    }
+
+    #[test]
+    fn a_shape_with_bounds_out_of_range_is_refused() {
+        let s = NlpShape::dense(2, 0, 0).with_lower_bounds(vec![0, 2]);
+        assert!(s.validate().is_err());
+        let s = NlpShape::dense(2, 0, 0)
+            .with_upper_bounds(vec![1])
+            .with_blocks(vec![0..1, 1..2]);
+        // The dense Hessian couples the two blocks.
+        assert!(s.validate().is_err());
     }
 }

@@ -89,7 +89,7 @@ fn settings(multistart: Multistart) -> SqpSettings {
 }
 
 fn solve(nlp: Cubic, multistart: Multistart) -> (ocp_runtime::SolveResult, f64) {
-    let mut s = SqpSolver::<_>::new(nlp, settings(multistart)).unwrap();
+    let mut s = SqpSolver::new(nlp, settings(multistart)).unwrap();
     let r = s.solve();
     (r, s.primal()[0])
 }
@@ -120,7 +120,7 @@ fn a_restart_reaches_the_feasible_solution() {
 #[test]
 fn a_warm_started_failure_restarts_from_the_initial_guess_first() {
     let mut s =
-        SqpSolver::<_>::new(Cubic::new(3.0, &[], 0.0), settings(Multistart::Infeasible)).unwrap();
+        SqpSolver::new(Cubic::new(3.0, &[], 0.0), settings(Multistart::Infeasible)).unwrap();
     s.set_warm_start(&[-1.5], None).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
@@ -150,7 +150,7 @@ fn only_the_failure_mode_restarts_at_the_iteration_limit() {
             max_iter: 1,
             ..settings(m)
         };
-        let mut s = SqpSolver::<_>::new(Cubic::new(-1.5, &[2.2], 0.0), st).unwrap();
+        let mut s = SqpSolver::new(Cubic::new(-1.5, &[2.2], 0.0), st).unwrap();
         let r = s.solve();
         (r, s.primal()[0])
     };
@@ -169,9 +169,9 @@ fn only_the_failure_mode_restarts_at_the_iteration_limit() {
         ..settings(m)
     };
     let near = || Cubic::new(-1.5, &[root()], 0.0);
-    let mut s = SqpSolver::<_>::new(near(), st(Multistart::Infeasible)).unwrap();
+    let mut s = SqpSolver::new(near(), st(Multistart::Infeasible)).unwrap();
     assert_eq!(s.solve().status, SolveStatus::MaxIterations);
-    let mut s = SqpSolver::<_>::new(near(), st(Multistart::Failure)).unwrap();
+    let mut s = SqpSolver::new(near(), st(Multistart::Failure)).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     assert_eq!((r.restarts, r.sqp_iterations), (1, 3), "{r:?}");

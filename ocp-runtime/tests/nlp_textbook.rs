@@ -176,7 +176,7 @@ fn hs71() -> Dense {
 
 #[test]
 fn hs71_reaches_published_optimum() {
-    let mut s = SqpSolver::<_>::new(hs71(), settings()).unwrap();
+    let mut s = SqpSolver::new(hs71(), settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     let x = s.primal();
@@ -221,7 +221,7 @@ fn hs35_reaches_published_optimum() {
             h.iter_mut().for_each(|v| *v *= s);
         },
     );
-    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let mut s = SqpSolver::new(nlp, settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     let xs = [4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0];
@@ -249,7 +249,7 @@ fn hs21_reaches_published_optimum() {
         |_, j| j.copy_from_slice(&[10.0, -1.0]),
         |_, s, _, h| h.copy_from_slice(&[0.02 * s, 0.0, 0.0, 2.0 * s]),
     );
-    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let mut s = SqpSolver::new(nlp, settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     assert!((s.primal()[0] - 2.0).abs() < 1e-7 && s.primal()[1].abs() < 1e-7);
@@ -275,7 +275,7 @@ fn hs6_nonlinear_equality() {
         |x, j| j.copy_from_slice(&[-20.0 * x[0], 10.0]),
         |_, s, l, h| h.copy_from_slice(&[2.0 * s + 20.0 * l[0], 0.0, 0.0, 0.0]),
     );
-    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let mut s = SqpSolver::new(nlp, settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     assert!((s.primal()[0] - 1.0).abs() < 1e-6 && (s.primal()[1] - 1.0).abs() < 1e-6);
@@ -297,7 +297,7 @@ fn infeasible_nlp_is_reported() {
         |x, j| j.copy_from_slice(&[2.0 * x[0], 2.0 * x[1]]),
         |_, s, l, h| h.copy_from_slice(&[2.0 * s - 2.0 * l[0], 0.0, 0.0, 2.0 * s - 2.0 * l[0]]),
     );
-    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let mut s = SqpSolver::new(nlp, settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
     assert!((r.kkt.feasibility - 1.0).abs() < 1e-6, "{r:?}");
@@ -326,7 +326,7 @@ fn degenerate_on_a_bound() -> Dense {
 
 #[test]
 fn degenerate_start_on_a_bound_is_not_infeasible() {
-    let mut s = SqpSolver::<_>::new(degenerate_on_a_bound(), settings()).unwrap();
+    let mut s = SqpSolver::new(degenerate_on_a_bound(), settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     let a = 0.005f64.sqrt();
@@ -343,7 +343,7 @@ fn without_the_restart_a_degenerate_start_is_declared_infeasible() {
         infeasibility_restart: false,
         ..settings()
     };
-    let mut s = SqpSolver::<_>::new(degenerate_on_a_bound(), st).unwrap();
+    let mut s = SqpSolver::new(degenerate_on_a_bound(), st).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
 }
@@ -372,7 +372,7 @@ fn flat_minimum_of_the_violation_is_infeasible_promptly() {
             h.copy_from_slice(&[d, 0.0, 0.0, d]);
         },
     );
-    let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+    let mut s = SqpSolver::new(nlp, settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
     assert!(r.sqp_iterations < 50, "{r:?}");
@@ -414,7 +414,7 @@ fn decoupling_a_variable_on_its_bound_keeps_newton_steps() {
             decouple_bounds: decouple,
             ..settings()
         };
-        let mut s = SqpSolver::<_>::new(coupled_on_a_bound(), st).unwrap();
+        let mut s = SqpSolver::new(coupled_on_a_bound(), st).unwrap();
         let r = s.solve();
         assert_eq!(r.status, SolveStatus::Solved, "decouple {decouple}: {r:?}");
         let z = s.primal();
@@ -513,7 +513,7 @@ fn solve_recorded(nlp: Dense, reg: f64) -> (ocp_runtime::SolveResult, Vec<f64>, 
         qp_active_set_guess: None,
         ..settings()
     };
-    let mut s = SqpSolver::<Dense, Recording>::new(nlp, st).expect("solver");
+    let mut s = SqpSolver::<Dense, Recording>::with_backend(nlp, st).expect("solver");
     let r = s.solve();
     let diag = DIAGONALS.with(|d| d.borrow().clone());
     (r, s.primal().to_vec(), diag)
@@ -576,7 +576,7 @@ fn overshooting_step() -> Dense {
 fn a_limit_at_an_infeasible_iterate_returns_the_best_feasible_one() {
     // Stopped after the one iteration that left the feasible set: the start comes back.
     let st = SqpSettings::builder().max_iter(1).build().unwrap();
-    let mut s = SqpSolver::<_>::new(overshooting_step(), st).unwrap();
+    let mut s = SqpSolver::new(overshooting_step(), st).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::MaxIterations, "{r:?}");
     assert_eq!(s.primal(), &[0.0], "{r:?}");
@@ -584,7 +584,7 @@ fn a_limit_at_an_infeasible_iterate_returns_the_best_feasible_one() {
     assert_eq!(r.objective, 4.0, "{r:?}");
     assert!(r.best_feasible_iterate, "{r:?}");
     // Allowed to converge, the same solver reaches the solution on the boundary.
-    let mut s = SqpSolver::<_>::new(overshooting_step(), settings()).unwrap();
+    let mut s = SqpSolver::new(overshooting_step(), settings()).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     assert!(!r.best_feasible_iterate, "{r:?}");
@@ -618,7 +618,7 @@ fn a_nan_in_the_initial_guess_is_invalid_input_bounded_or_not() {
     // Bounded variable: a projection onto the bounds would silently replace the NaN.
     let mut nlp = hs71();
     nlp.x0[2] = f64::NAN;
-    let r = SqpSolver::<_>::new(nlp, settings()).unwrap().solve();
+    let r = SqpSolver::new(nlp, settings()).unwrap().solve();
     assert_eq!(r.status, SolveStatus::InvalidInput, "{r:?}");
     assert_eq!(
         r.input_error,
@@ -631,7 +631,7 @@ fn a_nan_in_the_initial_guess_is_invalid_input_bounded_or_not() {
     // Unbounded variable.
     let mut nlp = unbounded_below([1.0, 0.0]);
     nlp.x0[1] = f64::INFINITY;
-    let r = SqpSolver::<_>::new(nlp, settings()).unwrap().solve();
+    let r = SqpSolver::new(nlp, settings()).unwrap().solve();
     assert_eq!(r.status, SolveStatus::InvalidInput, "{r:?}");
     assert_eq!(
         r.input_error,
@@ -644,7 +644,7 @@ fn a_nan_in_the_initial_guess_is_invalid_input_bounded_or_not() {
 
 #[test]
 fn a_nan_put_into_the_warm_start_is_invalid_input() {
-    let mut s = SqpSolver::<_>::new(hs71(), settings()).unwrap();
+    let mut s = SqpSolver::new(hs71(), settings()).unwrap();
     assert_eq!(s.solve().status, SolveStatus::Solved);
     s.with_nlp_and_primal(|_, z| z[0] = f64::NAN);
     let r = s.solve();
@@ -664,7 +664,7 @@ fn a_nan_put_into_the_warm_start_is_invalid_input() {
 #[test]
 fn an_unbounded_problem_is_diverged_and_leaves_its_start() {
     for x0 in [[1.0, 0.0], [0.0, 0.0]] {
-        let mut s = SqpSolver::<_>::new(unbounded_below(x0), settings()).unwrap();
+        let mut s = SqpSolver::new(unbounded_below(x0), settings()).unwrap();
         let r = s.solve();
         assert_eq!(r.status, SolveStatus::Diverged, "from {x0:?}: {r:?}");
         assert_eq!(s.primal(), &x0[..], "the iterate left is the start");
@@ -690,7 +690,7 @@ fn an_infeasible_equality_is_infeasible_from_any_start() {
             |x, j| j.copy_from_slice(&[2.0 * x[0], 2.0 * x[1]]),
             |_, _, l, h| h.copy_from_slice(&[-2.0 * l[0], 0.0, 0.0, -2.0 * l[0]]),
         );
-        let mut s = SqpSolver::<_>::new(nlp, settings()).unwrap();
+        let mut s = SqpSolver::new(nlp, settings()).unwrap();
         let r = s.solve();
         assert_eq!(r.status, SolveStatus::Infeasible, "from {x0:?}: {r:?}");
         assert!((r.kkt.feasibility - 1.0).abs() < 1e-3, "{r:?}");
@@ -705,7 +705,7 @@ fn a_spent_budget_stops_the_solve_with_time_limit() {
         .max_time(Duration::from_nanos(1))
         .build()
         .unwrap();
-    let mut s = SqpSolver::<_>::new(hs71(), st).unwrap();
+    let mut s = SqpSolver::new(hs71(), st).unwrap();
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::TimeLimit, "{r:?}");
     assert_eq!(r.sqp_iterations, 0);
@@ -716,7 +716,7 @@ fn a_spent_budget_stops_the_solve_with_time_limit() {
 
 #[test]
 fn a_solved_problem_is_feasible() {
-    let r = SqpSolver::<_>::new(hs71(), settings()).unwrap().solve();
+    let r = SqpSolver::new(hs71(), settings()).unwrap().solve();
     assert_eq!(r.status, SolveStatus::Solved);
     assert!(r.feasible, "{r:?}");
 }

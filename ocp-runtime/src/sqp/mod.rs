@@ -137,9 +137,24 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     warm: bool,
 }
 
-impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
-    /// Validates the NLP's structure and allocates every buffer.
+impl<P: Nlp> SqpSolver<P> {
+    /// An SQP solver whose QPs go to Clarabel ([`ClarabelQp`]); see
+    /// [`with_backend`](Self::with_backend) for another QP backend.
+    ///
+    /// # Errors
+    /// The NLP's structure is inconsistent ([`NlpShape::validate`]).
     pub fn new(nlp: P, settings: SqpSettings) -> Result<Self, ShapeError> {
+        Self::with_backend(nlp, settings)
+    }
+}
+
+impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
+    /// Validates the NLP's structure and allocates every buffer, with the QP backend `B`
+    /// (`SqpSolver::<_, MyBackend>::with_backend(nlp, settings)`).
+    ///
+    /// # Errors
+    /// The NLP's structure is inconsistent ([`NlpShape::validate`]).
+    pub fn with_backend(nlp: P, settings: SqpSettings) -> Result<Self, ShapeError> {
         let shape = nlp.shape().clone();
         shape.validate().map_err(ShapeError)?;
         let conv = Convexifier::new(&shape);

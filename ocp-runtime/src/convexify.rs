@@ -140,11 +140,6 @@ impl Convexifier {
         }
     }
 
-    /// Number of upper-triangular entries of the QP Hessian.
-    pub fn upper_nnz(&self) -> usize {
-        self.rowval.len()
-    }
-
     /// Compressed-column pattern `(column pointers, row indices)` of the upper triangle of the
     /// QP Hessian, with `extra` further empty columns.
     pub fn upper_pattern(&self, extra: usize) -> (Vec<usize>, Vec<usize>) {
@@ -364,7 +359,7 @@ mod tests {
     fn decoupling_a_variable_on_its_bound_keeps_the_other_curvature() {
         let hess = [0.1, 2.0, 1.0];
         let mut conv = coupled_pair();
-        assert_eq!(conv.upper_nnz(), 3);
+        assert_eq!(conv.upper_pattern(0).1.len(), 3);
         // Coupled: the negative eigenvalue is clipped, the diagonal grows.
         let mut out = vec![0.0; 3];
         assert_eq!(conv.convexify(&hess, 1e-4, false, &mut out), 1);

@@ -1,26 +1,33 @@
 //! Sparse NLP layer and a specialised SQP over Clarabel for models emitted by `ocp-macros`.
 //!
 //! Layers, bottom up:
-//! - [`model`]: the contract a compiled optimal-control model implements.
-//! - [`nlp`]: a general sparse NLP ([`Nlp`]) with fixed patterns and a block partition.
-//! - [`transcription`]: multiple shooting of an [`OcpModel`] into an [`Nlp`], in the canonical
+//! - [`model`]: the contract a compiled optimal-control model implements ([`OcpModel`]).
+//! - A general sparse NLP ([`Nlp`], [`NlpShape`], [`SparsityPattern`]) with fixed patterns
+//!   and a block partition.
+//! - Multiple shooting of an [`OcpModel`] into an [`Nlp`] ([`OcpNlp`]), in the canonical
 //!   ordering of `docs/controllers.md`.
-//! - [`qp`], [`clarabel_qp`]: QP subproblems behind [`QpBackend`], solved by Clarabel.
-//! - [`sqp`]: the SQP method ([`SqpSolver`]), usable with any [`Nlp`].
-//! - [`solver`]: the user-facing [`OcpSolver`].
+//! - QP subproblems behind [`QpBackend`], solved by Clarabel ([`ClarabelQp`]).
+//! - The SQP method ([`SqpSolver`]), usable with any [`Nlp`], its [`SqpSettings`] and the
+//!   outcome of a solve ([`SolveResult`], [`SolveStatus`]).
+//! - The user-facing [`OcpSolver`].
 #![warn(missing_docs)]
 
-pub mod active_set;
-pub mod clarabel_qp;
-pub mod convexify;
+mod active_set;
+mod clarabel_qp;
+mod convexify;
 pub mod model;
-pub mod nlp;
-pub mod qp;
-pub mod settings;
-pub mod solver;
-pub mod sqp;
-pub mod status;
-pub mod transcription;
+mod nlp;
+mod qp;
+mod settings;
+mod solver;
+mod sqp;
+mod status;
+mod transcription;
+
+#[cfg(test)]
+extern crate self as ocp_runtime;
+#[cfg(test)]
+mod alloc_tests;
 
 pub use clarabel_qp::ClarabelQp;
 pub use model::{

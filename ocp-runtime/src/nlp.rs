@@ -1,62 +1,4 @@
-//! A general sparse nonlinear program and its fixed structure.
-//!
-//! ```text
-//! min f(z)   s.t.  c_E(z) = 0   (m_eq rows),   c_I(z) >= 0   (m_in rows),
-//!                  z_i >= l_i  (i in lower_bounded),   z_i <= u_i  (i in upper_bounded)
-//! ```
-//!
-//! Constraint rows are stacked `c = [c_E; c_I]`. The Lagrangian is
-//! `L = sigma f - lambda' c - mu_l' (z - l) - mu_u' (u - z)` with `lambda_I, mu >= 0`; this sign
-//! convention holds for every multiplier this crate reports.
-//!
-//! Absent bounds are simply not listed: no infinities are ever used.
-//!
-//! # Example
-//!
-//! `min (x1 - 2)^2 + (x2 - 1)^2` subject to `x2 - x1^2 >= 0` and `2 - x1 - x2 >= 0`, whose
-//! solution is `(1, 1)` with multipliers `(2/3, 2/3)`:
-//!
-//! ```
-//! use ocp_runtime::{Nlp, NlpShape, SolveStatus, SparsityPattern, SqpSettings, SqpSolver};
-//!
-//! struct Textbook {
-//!     shape: NlpShape,
-//!     dense: [f64; 4],
-//! }
-//!
-//! impl Nlp for Textbook {
-//!     fn shape(&self) -> &NlpShape {
-//!         &self.shape
-//!     }
-//!     fn bounds(&self, _lower: &mut [f64], _upper: &mut [f64]) {}
-//!     fn objective(&mut self, x: &[f64]) -> f64 {
-//!         (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2)
-//!     }
-//!     fn gradient(&mut self, x: &[f64], g: &mut [f64]) {
-//!         g.copy_from_slice(&[2.0 * (x[0] - 2.0), 2.0 * (x[1] - 1.0)]);
-//!     }
-//!     fn constraints(&mut self, x: &[f64], c: &mut [f64]) {
-//!         c.copy_from_slice(&[x[1] - x[0] * x[0], 2.0 - x[0] - x[1]]);
-//!     }
-//!     fn jacobian(&mut self, x: &[f64], jac: &mut [f64]) {
-//!         // Row-major 2 x 2, read out in the pattern's (column) order.
-//!         self.dense = [-2.0 * x[0], 1.0, -1.0, -1.0];
-//!         self.shape.jacobian.gather_row_major(&self.dense, jac);
-//!     }
-//!     fn hessian(&mut self, _x: &[f64], sigma: f64, lambda: &[f64], hess: &mut [f64]) {
-//!         // Hessian of sigma f - lambda' c: only c1 = x2 - x1^2 is curved.
-//!         self.dense = [2.0 * sigma + 2.0 * lambda[0], 0.0, 0.0, 2.0 * sigma];
-//!         self.shape.hessian.gather_row_major(&self.dense, hess);
-//!     }
-//! }
-//!
-//! let nlp = Textbook { shape: NlpShape::dense(2, 0, 2), dense: [0.0; 4] };
-//! let mut solver = SqpSolver::new(nlp, SqpSettings::default()).expect("a valid shape");
-//! let result = solver.solve();
-//! assert_eq!(result.status, SolveStatus::Solved);
-//! assert!((solver.primal()[0] - 1.0).abs() < 1e-6 && (solver.primal()[1] - 1.0).abs() < 1e-6);
-//! assert!((solver.multipliers()[0] - 2.0 / 3.0).abs() < 1e-6);
-//! ```
+//! A general sparse nonlinear program and its fixed structure (see [`Nlp`]).
 
 use std::ops::Range;
 
@@ -302,6 +244,64 @@ impl NlpShape {
 
 /// A sparse NLP. Evaluation must not allocate; the caller passes buffers of the lengths given
 /// by [`NlpShape`].
+///
+/// ```text
+/// min f(z)   s.t.  c_E(z) = 0   (m_eq rows),   c_I(z) >= 0   (m_in rows),
+///                  z_i >= l_i  (i in lower_bounded),   z_i <= u_i  (i in upper_bounded)
+/// ```
+///
+/// Constraint rows are stacked `c = [c_E; c_I]`. The Lagrangian is
+/// `L = sigma f - lambda' c - mu_l' (z - l) - mu_u' (u - z)` with `lambda_I, mu >= 0`; this sign
+/// convention holds for every multiplier this crate reports.
+///
+/// Absent bounds are simply not listed: no infinities are ever used.
+///
+/// # Example
+///
+/// `min (x1 - 2)^2 + (x2 - 1)^2` subject to `x2 - x1^2 >= 0` and `2 - x1 - x2 >= 0`, whose
+/// solution is `(1, 1)` with multipliers `(2/3, 2/3)`:
+///
+/// ```
+/// use ocp_runtime::{Nlp, NlpShape, SolveStatus, SqpSettings, SqpSolver};
+///
+/// struct Textbook {
+///     shape: NlpShape,
+///     dense: [f64; 4],
+/// }
+///
+/// impl Nlp for Textbook {
+///     fn shape(&self) -> &NlpShape {
+///         &self.shape
+///     }
+///     fn bounds(&self, _lower: &mut [f64], _upper: &mut [f64]) {}
+///     fn objective(&mut self, x: &[f64]) -> f64 {
+///         (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2)
+///     }
+///     fn gradient(&mut self, x: &[f64], g: &mut [f64]) {
+///         g.copy_from_slice(&[2.0 * (x[0] - 2.0), 2.0 * (x[1] - 1.0)]);
+///     }
+///     fn constraints(&mut self, x: &[f64], c: &mut [f64]) {
+///         c.copy_from_slice(&[x[1] - x[0] * x[0], 2.0 - x[0] - x[1]]);
+///     }
+///     fn jacobian(&mut self, x: &[f64], jac: &mut [f64]) {
+///         // Row-major 2 x 2, read out in the pattern's (column) order.
+///         self.dense = [-2.0 * x[0], 1.0, -1.0, -1.0];
+///         self.shape.jacobian.gather_row_major(&self.dense, jac);
+///     }
+///     fn hessian(&mut self, _x: &[f64], sigma: f64, lambda: &[f64], hess: &mut [f64]) {
+///         // Hessian of sigma f - lambda' c: only c1 = x2 - x1^2 is curved.
+///         self.dense = [2.0 * sigma + 2.0 * lambda[0], 0.0, 0.0, 2.0 * sigma];
+///         self.shape.hessian.gather_row_major(&self.dense, hess);
+///     }
+/// }
+///
+/// let nlp = Textbook { shape: NlpShape::dense(2, 0, 2), dense: [0.0; 4] };
+/// let mut solver = SqpSolver::new(nlp, SqpSettings::default()).expect("a valid shape");
+/// let result = solver.solve();
+/// assert_eq!(result.status, SolveStatus::Solved);
+/// assert!((solver.primal()[0] - 1.0).abs() < 1e-6 && (solver.primal()[1] - 1.0).abs() < 1e-6);
+/// assert!((solver.multipliers()[0] - 2.0 / 3.0).abs() < 1e-6);
+/// ```
 pub trait Nlp {
     /// The fixed structure.
     fn shape(&self) -> &NlpShape;

@@ -184,11 +184,6 @@ impl QpAssembly {
         (asm, s, s_el)
     }
 
-    /// Number of elastic variables.
-    pub fn n_elastic(&self) -> usize {
-        self.q_el.len() - self.n
-    }
-
     /// Fills the normal QP from the NLP data at `z`.
     pub fn fill(&mut self, z: &[f64], c: &[f64], jac: &[f64], lo: &[f64], up: &[f64]) {
         for (&k, &v) in self.jmap.iter().zip(jac) {

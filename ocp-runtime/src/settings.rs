@@ -151,7 +151,7 @@ pub struct SqpSettings {
     /// Fraction of the distance to the cone boundary that one interior-point step may cover
     /// (Clarabel's `max_step_fraction`).
     pub qp_max_step_fraction: f64,
-    /// Answer each normal QP first from a guessed active set ([`crate::active_set`]): the
+    /// Answer each normal QP first from a guessed active set (the active-set solver of `docs/performance.md`): the
     /// rows with a positive multiplier at the current iterate (for the second-order
     /// correction: in the QP just solved), held as equalities in one linear solve, with up to
     /// this many corrections of the set (violated rows join, rows with a negative multiplier

@@ -228,7 +228,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     pub fn primal(&self) -> &[f64] {
         &self.z
     }
-    /// Constraint multipliers `lambda` (`[equalities; inequalities]`, sign of [`crate::nlp`]).
+    /// Constraint multipliers `lambda` (`[equalities; inequalities]`, sign of [`Nlp`]).
     pub fn multipliers(&self) -> &[f64] {
         &self.lam
     }

@@ -1,11 +1,13 @@
-//! Heap allocations per solve, counted by a global allocator.
+//! Heap allocations per solve, counted by a global allocator of the unit-test binary. Unit
+//! tests, because the convexification and the QP assembly are internal.
 
+#[path = "../tests/common/mod.rs"]
 mod common;
 
+use crate::convexify::Convexifier;
+use crate::qp::QpAssembly;
+use crate::{Nlp, OcpNlp, OcpSolver, SqpSettings};
 use common::{crowd, set_crowd, step, Di, Kind};
-use ocp_runtime::convexify::Convexifier;
-use ocp_runtime::qp::QpAssembly;
-use ocp_runtime::{Nlp, OcpNlp, OcpSolver, SqpSettings};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -161,7 +163,7 @@ fn multistart_allocation_count() {
     let run = |s: &mut OcpSolver<Di>| {
         s.reset_warm_start();
         let r = s.solve();
-        assert_eq!(r.status, ocp_runtime::SolveStatus::Infeasible, "{r:?}");
+        assert_eq!(r.status, crate::SolveStatus::Infeasible, "{r:?}");
         assert_eq!(r.restarts, 4);
         let qps = r.sqp_iterations + r.elastic_iterations + r.soc_iterations;
         (qps, r.guessed_qps)

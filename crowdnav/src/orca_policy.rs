@@ -43,6 +43,7 @@ impl Controller for OrcaPolicy {
         Decision {
             action: Action::Velocity(v.to_f64()),
             solver_failed: false,
+            brake_reason: None,
             solve_time: None,
         }
     }

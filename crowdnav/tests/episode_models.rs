@@ -7,7 +7,7 @@ use crowdnav::env::{Env, EnvConfig};
 use crowdnav::episode::{run_episode, EpisodeOutcome};
 use crowdnav::metrics::Summary;
 use crowdnav::scenario::{Phase, ScenarioConfig};
-use problems::controller::{Action, Controller, Decision, Observation};
+use problems::controller::{Action, BrakeReason, Controller, Decision, Observation};
 use std::time::Duration;
 
 /// A PD law on the double integrator that brakes (reporting a failure) every tenth step.
@@ -30,6 +30,7 @@ impl Controller for PdAccel {
             return Decision {
                 action: Action::Brake,
                 solver_failed: true,
+                brake_reason: Some(BrakeReason::NoUsablePlan),
                 solve_time: Some(Duration::from_millis(2)),
             };
         }
@@ -44,6 +45,7 @@ impl Controller for PdAccel {
         Decision {
             action: Action::Acceleration([a[0], a[1]]),
             solver_failed: false,
+            brake_reason: None,
             solve_time: Some(Duration::from_millis(1)),
         }
     }
@@ -69,6 +71,7 @@ impl Controller for Steer {
                 omega: (2.0 * err).clamp(-2.0, 2.0),
             },
             solver_failed: false,
+            brake_reason: None,
             solve_time: None,
         }
     }

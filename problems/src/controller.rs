@@ -33,6 +33,17 @@ pub struct Human {
     pub radius: f64,
 }
 
+impl Human {
+    /// Whether the position, velocity and radius are all finite.
+    pub fn is_finite(&self) -> bool {
+        self.position
+            .iter()
+            .chain(&self.velocity)
+            .chain(std::iter::once(&self.radius))
+            .all(|v| v.is_finite())
+    }
+}
+
 /// Everything a controller may read at one control step.
 #[derive(Clone, Copy, Debug)]
 pub struct Observation<'a> {
@@ -65,6 +76,38 @@ pub enum Action {
     Brake,
 }
 
+/// Why a controller braked instead of applying a planned input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BrakeReason {
+    /// The position, velocity or radius of the human at this index of the observation is NaN
+    /// or infinite.
+    NonFiniteHuman(usize),
+    /// The robot's state, the goal or the time step could not be loaded into the problem (not
+    /// finite).
+    InvalidObservation,
+    /// The current state violates a distance constraint (MPC-DC imposes them from `k = 0`).
+    DistanceViolated,
+    /// The solve gave no plan that may be applied.
+    NoUsablePlan,
+}
+
+impl std::fmt::Display for BrakeReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BrakeReason::NonFiniteHuman(i) => {
+                write!(f, "human {i} has a non-finite position, velocity or radius")
+            }
+            BrakeReason::InvalidObservation => {
+                f.write_str("the robot's state, goal or time step is not finite")
+            }
+            BrakeReason::DistanceViolated => {
+                f.write_str("the current state violates a distance constraint")
+            }
+            BrakeReason::NoUsablePlan => f.write_str("the solve gave no usable plan"),
+        }
+    }
+}
+
 /// What a controller returns for one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Decision {
@@ -72,6 +115,8 @@ pub struct Decision {
     pub action: Action,
     /// True when the optimiser failed and the controller fell back to braking.
     pub solver_failed: bool,
+    /// Why the controller fell back to braking, `None` when it did not.
+    pub brake_reason: Option<BrakeReason>,
     /// Wall time of the solve, `None` for policies that do not solve an optimisation problem.
     pub solve_time: Option<Duration>,
 }

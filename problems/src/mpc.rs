@@ -14,7 +14,7 @@
 //! solve, the controller solves again from other rollouts and applies the usable plan with the
 //! lowest objective ([`crate::escape`]).
 
-use crate::controller::{Action, Controller, Decision, Observation};
+use crate::controller::{Action, BrakeReason, Controller, Decision, Observation};
 pub use crate::escape::turn_toward;
 use crate::escape::Escape;
 use crate::prediction::predict;
@@ -225,7 +225,12 @@ impl<M: OcpModel> MpcController<M> {
     }
 
     /// Writes the observation into the solver: initial state, parameters, predicted obstacles.
-    fn load(&mut self, obs: &Observation<'_>) -> bool {
+    /// Every human is checked before any is kept or dropped, so a non-finite human is refused
+    /// whether or not it would be among the nearest.
+    fn load(&mut self, obs: &Observation<'_>) -> Result<(), BrakeReason> {
+        if let Some(i) = obs.humans.iter().position(|h| !h.is_finite()) {
+            return Err(BrakeReason::NonFiniteHuman(i));
+        }
         let layout = self.solver.layout();
         self.robot.write_state(obs, &mut self.x0);
         self.params[self.goal_index[0]] = obs.goal[0];
@@ -234,7 +239,7 @@ impl<M: OcpModel> MpcController<M> {
         if self.solver.set_initial_state(&self.x0).is_err()
             || self.solver.set_params(&self.params).is_err()
         {
-            return false;
+            return Err(BrakeReason::InvalidObservation);
         }
         // The model has a fixed number of obstacle slots: with more humans than slots the
         // nearest ones are kept; empty slots are parked far away so they never bind.
@@ -255,11 +260,11 @@ impl<M: OcpModel> MpcController<M> {
                     None => [1e3, 1e3, 0.0],
                 };
                 if self.solver.set_obstacle(k, i, &o).is_err() {
-                    return false;
+                    return Err(BrakeReason::InvalidObservation);
                 }
             }
         }
-        true
+        Ok(())
     }
 
     fn usable(&self, r: &SolveResult) -> bool {
@@ -357,6 +362,23 @@ impl<M: OcpModel> MpcController<M> {
         }
         best_is_last || self.best.restore(&mut self.solver)
     }
+
+    /// One control step up to the plan: load the observation, check the current state, solve
+    /// and escape a stall. `Ok` when a usable plan is in the solver.
+    fn step(&mut self, obs: &Observation<'_>) -> Result<(), BrakeReason> {
+        self.load(obs)?;
+        if !self.initial_distance_holds() {
+            return Err(BrakeReason::DistanceViolated);
+        }
+        let r = self.solver.solve();
+        let planned = (self.usable(&r) || self.usable_after_rollout(&r))
+            && (!self.stalls(obs) || self.escape_stall(obs));
+        if planned {
+            Ok(())
+        } else {
+            Err(BrakeReason::NoUsablePlan)
+        }
+    }
 }
 
 /// Whether a solve's first input may be applied.
@@ -390,26 +412,27 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         if self.warm {
             self.solver.shift_warm_start();
         }
-        let ok = self.load(obs) && self.initial_distance_holds() && {
-            let r = self.solver.solve();
-            (self.usable(&r) || self.usable_after_rollout(&r))
-                && (!self.stalls(obs) || self.escape_stall(obs))
-        };
+        let step = self.step(obs);
         let solve_time = Some(start.elapsed());
-        if ok {
-            self.warm = true;
-            let action = self.robot.action(self.solver.input(0));
-            Decision {
-                action,
-                solver_failed: false,
-                solve_time,
+        match step {
+            Ok(()) => {
+                self.warm = true;
+                let action = self.robot.action(self.solver.input(0));
+                Decision {
+                    action,
+                    solver_failed: false,
+                    brake_reason: None,
+                    solve_time,
+                }
             }
-        } else {
-            self.reset();
-            Decision {
-                action: Action::Brake,
-                solver_failed: true,
-                solve_time,
+            Err(reason) => {
+                self.reset();
+                Decision {
+                    action: Action::Brake,
+                    solver_failed: true,
+                    brake_reason: Some(reason),
+                    solve_time,
+                }
             }
         }
     }

@@ -8,7 +8,7 @@
 mod common;
 
 use common::{loaded_solver, standing, DT};
-use problems::controller::{Action, Human, Observation, RobotState};
+use problems::controller::{Action, BrakeReason, Human, Observation, RobotState};
 use problems::double_integrator::{DiMpcDc, DiOurs};
 use problems::escape::STALL_SPEED;
 use problems::registry::{self, Kind, Robot};
@@ -124,6 +124,8 @@ fn mpc_dc_brakes_when_the_current_state_violates_its_distance_constraint() {
         let d = c.act(&obs);
         assert_eq!(d.solver_failed, fails, "gap {gap}: {d:?}");
         assert_eq!(matches!(d.action, Action::Brake), fails, "gap {gap}: {d:?}");
+        let reason = fails.then_some(BrakeReason::DistanceViolated);
+        assert_eq!(d.brake_reason, reason, "gap {gap}");
         // The premise: the NLP alone has a solution at both gaps.
         let mut s = loaded_solver(
             DiMpcDc,

@@ -67,6 +67,18 @@ pub enum RegistryError {
     BadOverride(String, f64),
     /// The `spread` override is negative or not finite.
     BadSpread(f64),
+    /// A tuning override lies outside the parameter's valid range ([`ParamRange`]).
+    OutOfRange {
+        /// The parameter.
+        name: String,
+        /// The value asked for.
+        value: f64,
+        /// The values it may take.
+        range: ParamRange,
+    },
+    /// The parameter is written from each observation (`dt`, `gx`, `gy`) and cannot be
+    /// overridden.
+    FromObservation(String),
     /// The controller could not be set up.
     Setup(String),
 }
@@ -86,12 +98,83 @@ impl fmt::Display for RegistryError {
             RegistryError::BadSpread(v) => {
                 write!(f, "cannot set `spread` = {v}: must be finite and >= 0")
             }
+            RegistryError::OutOfRange { name, value, range } => {
+                write!(f, "cannot set `{name}` = {value}: must be {range}")
+            }
+            RegistryError::FromObservation(n) => write!(
+                f,
+                "cannot set `{n}`: it is written from each observation ({})",
+                if n == "dt" {
+                    "the time step"
+                } else {
+                    "the goal"
+                }
+            ),
             RegistryError::Setup(e) => write!(f, "{e}"),
         }
     }
 }
 
 impl std::error::Error for RegistryError {}
+
+/// The values a tuning parameter may take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamRange {
+    /// `> 0`: a bound that must leave a non-empty input or speed set (`v_max`, `a_max`,
+    /// `w_max`), the exact-penalty weight `alpha`.
+    Positive,
+    /// `>= 0`: a cost weight, a radius or a margin.
+    NonNegative,
+    /// `<= 0`: the unicycle's lowest forward speed `v_min`, so that the robot can stand still.
+    NonPositive,
+    /// `(0, 1]`: the CBF decay rate `gamma`.
+    DecayRate,
+    /// `[gamma, 1]`: the D-GCBF decay rate `eta` (the paper's `(gamma, 1]`, with `eta = gamma`
+    /// allowed so that `gamma = 1` keeps a valid `eta`).
+    AtLeastGamma,
+}
+
+impl ParamRange {
+    /// The range of tuning parameter `name`, `None` for a name that is not tunable.
+    pub fn of(name: &str) -> Option<ParamRange> {
+        Some(match name {
+            "v_max" | "a_max" | "w_max" | "alpha" => ParamRange::Positive,
+            "w_pos" | "w_u" | "w_term" | "r_robot" | "margin" => ParamRange::NonNegative,
+            "v_min" => ParamRange::NonPositive,
+            "gamma" => ParamRange::DecayRate,
+            "eta" => ParamRange::AtLeastGamma,
+            _ => return None,
+        })
+    }
+
+    /// Whether finite `value` lies in the range, for a controller whose CBF decay rate is
+    /// `gamma` (read by [`ParamRange::AtLeastGamma`] only; without one, `eta` must lie in
+    /// `(0, 1]`).
+    pub fn contains(self, value: f64, gamma: Option<f64>) -> bool {
+        value.is_finite()
+            && match self {
+                ParamRange::Positive => value > 0.0,
+                ParamRange::NonNegative => value >= 0.0,
+                ParamRange::NonPositive => value <= 0.0,
+                ParamRange::DecayRate => value > 0.0 && value <= 1.0,
+                ParamRange::AtLeastGamma => {
+                    value >= gamma.unwrap_or(f64::MIN_POSITIVE) && value <= 1.0
+                }
+            }
+    }
+}
+
+impl fmt::Display for ParamRange {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            ParamRange::Positive => "finite and > 0",
+            ParamRange::NonNegative => "finite and >= 0",
+            ParamRange::NonPositive => "finite and <= 0",
+            ParamRange::DecayRate => "in (0, 1]",
+            ParamRange::AtLeastGamma => "in [gamma, 1]",
+        })
+    }
+}
 
 /// The tuning shared by every controller of one robot (see `docs/controllers.md` for why).
 pub fn base_tuning(robot: Robot) -> Vec<ParamValue> {
@@ -256,25 +339,19 @@ pub fn build(
     build_tuned(robot, kind, gamma, &[], settings_for_kind(kind, settings()))
 }
 
-/// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...).
+/// `tuning` with `overrides` applied, and the prediction spread ([`PREDICTION_SPREAD`]
+/// unless `spread` is overridden).
 ///
 /// A name that is neither in the robot's tuning nor a safety parameter of some kind (`margin`,
 /// `gamma`, `alpha`, `eta`) is an error, so a typo is never ignored; a safety parameter of
-/// another kind does not apply and is skipped, so one list serves a whole table.
-/// `gx`, `gy` and `dt` are written from each observation and cannot be overridden. `spread`
-/// is the controller's prediction spread ([`PREDICTION_SPREAD`]), finite and `>= 0`.
-/// `settings` are the solver's ([`settings`], or [`settings_for`] one real-time iteration per
-/// step, possibly with other changes such as a multistart).
-pub fn build_tuned(
-    robot: Robot,
-    kind: Kind,
-    gamma: Option<f64>,
+/// another kind does not apply and is skipped, so one list serves a whole table. Every value
+/// must lie in its parameter's [`ParamRange`] (`eta` at least the `gamma` in force after the
+/// overrides), the skipped ones included. `gx`, `gy` and `dt` are written from each
+/// observation and cannot be overridden. `spread` must be finite and `>= 0`.
+pub fn apply_overrides(
+    mut t: Vec<ParamValue>,
     overrides: &[(String, f64)],
-    settings: SqpSettings,
-) -> Result<Box<dyn Controller>, RegistryError> {
-    use crate::double_integrator as di;
-    use crate::unicycle as uni;
-    let mut t = tuning(robot, kind, gamma)?;
+) -> Result<(Vec<ParamValue>, f64), RegistryError> {
     let safety_names = ["margin", "gamma", "alpha", "eta"];
     let mut spread = PREDICTION_SPREAD;
     for (name, value) in overrides {
@@ -285,13 +362,56 @@ pub fn build_tuned(
             spread = *value;
             continue;
         }
-        match t.iter_mut().find(|(n, _)| n == name) {
-            Some(entry) if value.is_finite() => entry.1 = *value,
+        if ["dt", "gx", "gy"].contains(&name.as_str()) {
+            return Err(RegistryError::FromObservation(name.clone()));
+        }
+        let range = ParamRange::of(name);
+        match (t.iter_mut().find(|(n, _)| n == name), range) {
+            (Some(entry), Some(_)) if value.is_finite() => entry.1 = *value,
             // A safety parameter of another kind (e.g. `alpha` for MPC-D-CBF) does not apply.
-            None if value.is_finite() && safety_names.contains(&name.as_str()) => {}
+            (None, Some(_)) if value.is_finite() && safety_names.contains(&name.as_str()) => {}
             _ => return Err(RegistryError::BadOverride(name.clone(), *value)),
         }
     }
+    let gamma = t.iter().find(|(n, _)| *n == "gamma").map(|p| p.1);
+    for (name, value) in overrides {
+        if let Some(range) = ParamRange::of(name) {
+            if !range.contains(*value, gamma) {
+                return Err(RegistryError::OutOfRange {
+                    name: name.clone(),
+                    value: *value,
+                    range,
+                });
+            }
+        }
+    }
+    // A gamma override may rise above the tuning's own `eta`.
+    if let Some(&(_, eta)) = t.iter().find(|(n, _)| *n == "eta") {
+        if !ParamRange::AtLeastGamma.contains(eta, gamma) {
+            return Err(RegistryError::OutOfRange {
+                name: "eta".to_string(),
+                value: eta,
+                range: ParamRange::AtLeastGamma,
+            });
+        }
+    }
+    Ok((t, spread))
+}
+
+/// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...), as
+/// [`apply_overrides`] replaces them. `settings` are the solver's ([`settings`], or
+/// [`settings_for`] one real-time iteration per step, possibly with other changes such as a
+/// multistart).
+pub fn build_tuned(
+    robot: Robot,
+    kind: Kind,
+    gamma: Option<f64>,
+    overrides: &[(String, f64)],
+    settings: SqpSettings,
+) -> Result<Box<dyn Controller>, RegistryError> {
+    use crate::double_integrator as di;
+    use crate::unicycle as uni;
+    let (t, spread) = apply_overrides(tuning(robot, kind, gamma)?, overrides)?;
     let map = match robot {
         Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
         Robot::Unicycle => RobotMap::Unicycle,
@@ -381,6 +501,73 @@ mod tests {
                 base
             );
         }
+    }
+
+    fn build_with(robot: Robot, kind: Kind, name: &str, v: f64) -> Result<(), RegistryError> {
+        let gamma = kind.uses_gamma().then_some(0.1);
+        let overrides = [(name.to_string(), v)];
+        build_tuned(robot, kind, gamma, &overrides, settings()).map(|_| ())
+    }
+
+    #[test]
+    fn every_tuning_override_is_checked_against_its_range() {
+        use Robot::{DoubleIntegrator as Di, Unicycle as Uni};
+        let refused = [
+            (Di, Kind::Ours, "a_max", -1.0),
+            (Di, Kind::Ours, "a_max", 0.0),
+            (Di, Kind::MpcDc, "v_max", 0.0),
+            (Uni, Kind::Ours, "w_max", -2.0),
+            (Uni, Kind::Ours, "v_min", 0.5),
+            (Di, Kind::Ours, "r_robot", -5.0),
+            (Di, Kind::Ours, "w_pos", -1.0),
+            (Di, Kind::Ours, "w_u", -0.1),
+            (Uni, Kind::MpcDc, "w_term", -10.0),
+            (Di, Kind::MpcDc, "margin", -0.2),
+            (Di, Kind::Ours, "gamma", 5.0),
+            (Di, Kind::Ours, "gamma", 0.0),
+            (Di, Kind::Ours, "eta", 5.0),
+            // Below the gamma of 0.1.
+            (Di, Kind::Ours, "eta", 0.05),
+            (Di, Kind::ScmpcCbf, "alpha", 0.0),
+            // A safety parameter of another kind is skipped, but its value is still checked.
+            (Di, Kind::MpcDcbf, "alpha", -1.0),
+            (Di, Kind::MpcDc, "gamma", 2.0),
+        ];
+        for (robot, kind, name, v) in refused {
+            let e = build_with(robot, kind, name, v);
+            assert!(
+                matches!(&e, Err(RegistryError::OutOfRange { name: n, .. }) if n == name),
+                "{robot:?} {} {name}={v}: {e:?}",
+                kind.name()
+            );
+            let text = e.err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(text.contains(name) && text.contains("must be"), "{text}");
+        }
+        let accepted = [
+            (Di, Kind::Ours, "a_max", 2.0),
+            (Di, Kind::Ours, "w_pos", 0.0),
+            (Di, Kind::Ours, "r_robot", 0.0),
+            (Uni, Kind::Ours, "v_min", -1.0),
+            (Di, Kind::Ours, "eta", 0.1),
+            (Di, Kind::Ours, "eta", 1.0),
+            (Di, Kind::Ours, "gamma", 1.0),
+            (Di, Kind::ScmpcCbf, "alpha", 150.0),
+            (Di, Kind::MpcDc, "margin", 0.0),
+        ];
+        for (robot, kind, name, v) in accepted {
+            let r = build_with(robot, kind, name, v);
+            assert!(r.is_ok(), "{robot:?} {} {name}={v}: {r:?}", kind.name());
+        }
+    }
+
+    #[test]
+    fn parameters_written_from_the_observation_cannot_be_overridden() {
+        for name in ["dt", "gx", "gy"] {
+            let e = build_with(Robot::DoubleIntegrator, Kind::Ours, name, 5.0);
+            assert_eq!(e, Err(RegistryError::FromObservation(name.to_string())));
+        }
+        let text = RegistryError::FromObservation("dt".into()).to_string();
+        assert!(text.contains("time step"), "{text}");
     }
 
     #[test]

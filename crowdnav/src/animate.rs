@@ -2,7 +2,7 @@
 //! that replays every controller's episode in one case side by side.
 
 use crate::cli::{AnimateArgs, CliError};
-use crate::commands::{run_case_all, run_config};
+use crate::commands::{plan_case_all, run_case_all};
 use crate::env::Env;
 use crate::output;
 use crate::plot::{row_title, scene};
@@ -89,8 +89,8 @@ pub fn page(title: &str, data_json: &str) -> String {
 
 /// Runs `crowdnav animate`.
 pub fn animate_cmd(a: &AnimateArgs) -> Result<(), CliError> {
-    let config = run_config(&a.env)?;
-    let case = a.env.case(a.case)?;
+    let plan = plan_case_all(&a.env, a.controllers.as_deref(), a.gamma, a.case)?;
+    let (config, case) = (&plan.config, plan.case);
     let out = a.out.clone().unwrap_or_else(|| {
         Path::new("results")
             .join("animations")
@@ -106,7 +106,7 @@ pub fn animate_cmd(a: &AnimateArgs) -> Result<(), CliError> {
             dir.display()
         ))
     })?;
-    let runs = run_case_all(&a.env, a.controllers.as_deref(), a.gamma, a.case)?;
+    let runs = run_case_all(&plan)?;
     let env =
         Env::new(config.env, config.phase, case).map_err(|e| CliError::input(e.to_string()))?;
     let sc = scene(&env);

@@ -133,7 +133,8 @@ pub struct EnvArgs {
     #[arg(long)]
     pub randomize_attributes: bool,
     /// Override one parameter of the MPC controllers' tuning, `NAME=VALUE` (repeatable),
-    /// e.g. `--set a_max=2 --set alpha=1000`. Names are those of docs/controllers.md.
+    /// e.g. `--set a_max=2 --set alpha=1000`. Names and valid ranges are those of
+    /// docs/controllers.md; `gamma` replaces `--gamma`/`--gammas`, `dt` is `--time-step`.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_override)]
     pub overrides: Vec<(String, f64)>,
     /// How the MPC controllers solve their problem at each control step.
@@ -220,7 +221,7 @@ pub struct TableArgs {
     /// Number of cases (0..N).
     #[arg(long, default_value_t = 500, allow_negative_numbers = true)]
     pub cases: i64,
-    /// Worker threads (default: all cores).
+    /// Worker threads, at most 1024 (default: all cores).
     #[arg(long, allow_negative_numbers = true)]
     pub jobs: Option<i64>,
     /// Output directory (default: results/table-<robot>).
@@ -272,9 +273,9 @@ pub struct PlotArgs {
     /// Comma-separated controllers (default: the paper's rows for the robot).
     #[arg(long)]
     pub controllers: Option<String>,
-    /// Gamma of the CBF controllers.
-    #[arg(long, default_value_t = 0.08, allow_negative_numbers = true)]
-    pub gamma: f64,
+    /// Gamma of the CBF controllers (default 0.08).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma: Option<f64>,
     /// Seconds between labelled positions.
     #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
     pub label_every: f64,
@@ -295,9 +296,9 @@ pub struct AnimateArgs {
     /// Comma-separated controllers (default: the paper's rows for the robot).
     #[arg(long)]
     pub controllers: Option<String>,
-    /// Gamma of the CBF controllers.
-    #[arg(long, default_value_t = 0.08, allow_negative_numbers = true)]
-    pub gamma: f64,
+    /// Gamma of the CBF controllers (default 0.08).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma: Option<f64>,
     /// Output file (default: results/animations/case<K>-<robot>.html).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -315,12 +316,8 @@ impl EnvArgs {
 
     /// The validated environment configuration.
     pub fn config(&self) -> Result<EnvConfig, CliError> {
-        if !(self.time_step.is_finite() && self.time_step > 0.0) {
-            return Err(CliError::input(format!(
-                "--time-step must be positive, got {}",
-                self.time_step
-            )));
-        }
+        let time_limit = EnvConfig::default().time_limit;
+        check_time_step(self.time_step, time_limit)?;
         let human_num = count("--humans", self.humans, 0)?;
         Ok(EnvConfig {
             scenario: ScenarioConfig {
@@ -338,6 +335,51 @@ impl EnvArgs {
         })
     }
 
+    /// The tuning overrides of `--set` but `gamma`, which sets the rows' gamma
+    /// ([`EnvArgs::gamma_override`]). A name given twice, and `dt`, which is the simulation's
+    /// time step (`--time-step`), are refused; the values are checked against their ranges when
+    /// the controllers are built.
+    pub fn tuning_overrides(&self) -> Result<Vec<(String, f64)>, CliError> {
+        for (i, (name, _)) in self.overrides.iter().enumerate() {
+            if self.overrides[..i].iter().any(|(n, _)| n == name) {
+                return Err(CliError::input(format!("--set gives `{name}` twice")));
+            }
+            if name == "dt" {
+                return Err(CliError::input(
+                    "--set dt: the controllers run at the simulation's time step, which comes \
+                     from --time-step",
+                ));
+            }
+        }
+        Ok(self
+            .overrides
+            .iter()
+            .filter(|(n, _)| n != "gamma")
+            .cloned()
+            .collect())
+    }
+
+    /// The gamma of `--set gamma=G`, checked as `--gamma` is.
+    pub fn gamma_override(&self) -> Result<Option<f64>, CliError> {
+        self.overrides
+            .iter()
+            .find(|(n, _)| n == "gamma")
+            .map(|&(_, g)| gamma(g))
+            .transpose()
+    }
+
+    /// The gamma of a command with the gamma flag `flag` (`--gamma`), given as `value`: that
+    /// or `--set gamma`, not both.
+    pub fn chosen_gamma(&self, flag: &str, value: Option<f64>) -> Result<Option<f64>, CliError> {
+        match (value, self.gamma_override()?) {
+            (Some(_), Some(_)) => Err(CliError::input(format!(
+                "give the gamma with {flag} or with --set gamma, not both"
+            ))),
+            (Some(g), None) => Ok(Some(gamma(g)?)),
+            (None, g) => Ok(g),
+        }
+    }
+
     /// Validates a case index against the phase.
     pub fn case(&self, case: i64) -> Result<u32, CliError> {
         let phase = self.phase();
@@ -353,6 +395,47 @@ impl EnvArgs {
         }
         Ok(case as u32)
     }
+}
+
+/// The most steps an episode may take: the time limit over the time step.
+pub const MAX_EPISODE_STEPS: f64 = 1e6;
+
+/// The most worker threads `--jobs` may ask for.
+pub const MAX_JOBS: i64 = 1024;
+
+/// Checks a time step: positive, at most the time limit, and long enough that an episode
+/// takes at most [`MAX_EPISODE_STEPS`] steps.
+pub fn check_time_step(time_step: f64, time_limit: f64) -> Result<(), CliError> {
+    if !(time_step.is_finite() && time_step > 0.0) {
+        return Err(CliError::input(format!(
+            "--time-step must be positive, got {time_step}"
+        )));
+    }
+    if time_step > time_limit {
+        return Err(CliError::input(format!(
+            "--time-step {time_step} is longer than the episode's time limit of {time_limit} s"
+        )));
+    }
+    let steps = time_limit / time_step;
+    if steps > MAX_EPISODE_STEPS {
+        return Err(CliError::input(format!(
+            "--time-step {time_step} would give episodes of up to {steps:.0} steps (time limit \
+             {time_limit} s / time step); at most {MAX_EPISODE_STEPS:.0} are allowed, so the time \
+             step must be at least {} s",
+            time_limit / MAX_EPISODE_STEPS
+        )));
+    }
+    Ok(())
+}
+
+/// The worker threads of `--jobs`: from 1 to [`MAX_JOBS`].
+pub fn jobs(value: i64) -> Result<usize, CliError> {
+    if !(1..=MAX_JOBS).contains(&value) {
+        return Err(CliError::input(format!(
+            "--jobs must be from 1 to {MAX_JOBS}, got {value}"
+        )));
+    }
+    Ok(value as usize)
 }
 
 /// Validates a count that must be at least `min`.

@@ -20,6 +20,8 @@ pub fn run_error(e: RunError) -> CliError {
         | RunError::Controller(ControllerError::Registry(RegistryError::GammaNotUsed(_)))
         | RunError::Controller(ControllerError::Registry(RegistryError::BadOverride(..)))
         | RunError::Controller(ControllerError::Registry(RegistryError::BadSpread(_)))
+        | RunError::Controller(ControllerError::Registry(RegistryError::OutOfRange { .. }))
+        | RunError::Controller(ControllerError::Registry(RegistryError::FromObservation(_)))
         | RunError::Env(_) => CliError::input(e.to_string()),
         _ => CliError::failure(e.to_string()),
     }
@@ -46,15 +48,35 @@ pub fn run_config(env: &EnvArgs) -> Result<RunConfig, CliError> {
         robot: env.robot.robot(),
         env: env.config()?,
         phase: env.phase(),
-        overrides: env.overrides.clone(),
+        overrides: env.tuning_overrides()?,
         settings: env.settings(),
     })
+}
+
+/// The gammas of `table`: `--gammas` or `--set gamma`, not both; the paper's without either.
+fn table_gammas(a: &TableArgs) -> Result<Vec<f64>, CliError> {
+    match (a.gammas.as_deref(), a.env.gamma_override()?) {
+        (Some(_), Some(_)) => Err(CliError::input(
+            "give the gammas with --gammas or with --set gamma, not both",
+        )),
+        (None, Some(g)) => Ok(vec![g]),
+        (list, None) => cli::gammas(list),
+    }
+}
+
+/// `--set` as printed after a run: `; tuning a_max=2, eta=0.5`, or nothing.
+fn overrides_text(overrides: &[(String, f64)]) -> String {
+    if overrides.is_empty() {
+        return String::new();
+    }
+    let items: Vec<String> = overrides.iter().map(|(n, v)| format!("{n}={v}")).collect();
+    format!("; tuning {}", items.join(", "))
 }
 
 fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
     let config = run_config(&a.env)?;
     let kinds = cli::controllers(a.controllers.as_deref(), config.robot)?;
-    let gammas = cli::gammas(a.gammas.as_deref())?;
+    let gammas = table_gammas(a)?;
     let cases = cli::count("--cases", a.cases, 1)?;
     a.env.case(cases as i64 - 1).map_err(|_| {
         CliError::input(format!(
@@ -63,16 +85,20 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
         ))
     })?;
     let jobs = match a.jobs {
-        Some(j) => cli::count("--jobs", j, 1)? as usize,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        Some(j) => cli::jobs(j)?,
+        None => std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(cli::MAX_JOBS as usize),
     };
+    let rows = table::rows(&kinds, &gammas);
+    table::check_run(&config, &rows, cases).map_err(run_error)?;
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| Path::new("results").join(format!("table-{}", a.env.robot.slug())));
     output::prepare_dir(&out).map_err(|e| io_error("to output directory", &out, e))?;
+    output::mark_incomplete(&out).map_err(|e| io_error("to output directory", &out, e))?;
 
-    let rows = table::rows(&kinds, &gammas);
     let start = Instant::now();
     let results =
         table::run_table(&config, &rows, cases, jobs, !a.no_progress).map_err(run_error)?;
@@ -85,30 +111,59 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
         (out.join("summary.csv"), csv.into_bytes()),
     ])
     .map_err(|e| io_error("results to", &out, e))?;
+    output::mark_complete(&out).map_err(|e| io_error("to output directory", &out, e))?;
 
     print!("{}", report::format_table(&results));
     println!(
-        "{} rows x {cases} cases in {wall:.3} s with {jobs} jobs, MPC solver {}; wrote {}/cases.jsonl and summary.csv",
+        "{} rows x {cases} cases in {wall:.3} s with {jobs} jobs, MPC solver {}{}; wrote {}/cases.jsonl and summary.csv",
         rows.len(),
         a.env
             .solver
             .to_possible_value()
             .map_or_else(String::new, |v| v.get_name().to_owned()),
+        overrides_text(&config.overrides),
         out.display()
     );
     Ok(())
 }
 
+/// Refuses a table directory whose run did not finish ([`output::INCOMPLETE`]).
+fn check_complete(dir: &Path) -> Result<(), CliError> {
+    if output::is_incomplete(dir) {
+        return Err(CliError::input(format!(
+            "{} holds an unfinished table run (its {} marker is there: the run was interrupted, \
+             failed or is still going), so its files may be stale; run the table again",
+            dir.display(),
+            output::INCOMPLETE
+        )));
+    }
+    Ok(())
+}
+
 fn compare_cmd(a: &CompareArgs) -> Result<(), CliError> {
-    let path = if a.cases.is_dir() {
-        a.cases.join("cases.jsonl")
+    let (dir, path) = if a.cases.is_dir() {
+        (a.cases.clone(), a.cases.join("cases.jsonl"))
     } else {
-        a.cases.clone()
+        let dir = a.cases.parent().unwrap_or(Path::new("")).to_path_buf();
+        (dir, a.cases.clone())
     };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".").to_path_buf()
+    } else {
+        dir
+    };
+    check_complete(&dir)?;
     let text = std::fs::read_to_string(&path)
         .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
     let rows = crate::paired::read_rows(&text)
         .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    if let Some(counts) = crate::paired::unequal_case_counts(&rows) {
+        eprintln!(
+            "warning: {}: the rows ran unequal numbers of cases ({counts}); each pair is \
+             compared on the cases both ran",
+            path.display()
+        );
+    }
     let cmp = crate::paired::paper_pairs(&rows);
     if cmp.pairs.is_empty() {
         let names: Vec<String> = rows
@@ -143,12 +198,13 @@ pub fn effective_gamma(kind: ControllerKind, gamma: Option<f64>) -> Result<Optio
 fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
     let config = run_config(&a.env)?;
     let kind = ControllerKind::parse(&a.controller).map_err(|e| CliError::input(e.to_string()))?;
-    let gamma = effective_gamma(kind, a.gamma)?;
+    let gamma = effective_gamma(kind, a.env.chosen_gamma("--gamma", a.gamma)?)?;
     let case = a.env.case(a.case)?;
     let row = table::Row {
         controller: kind,
         gamma,
     };
+    table::check_run(&config, &[row], case + 1).map_err(run_error)?;
     if let Some(path) = &a.trajectory {
         // Fail before the episode, not after it.
         let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
@@ -170,9 +226,10 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
         }
     };
     println!(
-        "controller {}  gamma {}",
+        "controller {}  gamma {}{}",
         kind.name(),
-        gamma.map_or("-".into(), |g| format!("{g}"))
+        gamma.map_or("-".into(), |g| format!("{g}")),
+        overrides_text(&config.overrides)
     );
     println!(
         "case {case} ({:?}), {:?} robot, time step {}, robot {}",
@@ -199,21 +256,45 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Validates the arguments common to `plot` and `animate` and runs every controller on the case.
-pub fn run_case_all(
+/// The gamma of `plot` and `animate` when neither `--gamma` nor `--set gamma` gives one.
+pub const FIGURE_GAMMA: f64 = 0.08;
+
+/// What `plot` and `animate` run: every listed controller on one case.
+#[derive(Clone, Debug)]
+pub struct CasePlan {
+    /// The shared configuration.
+    pub config: RunConfig,
+    /// One row per controller, at the figure's gamma.
+    pub rows: Vec<table::Row>,
+    /// The case.
+    pub case: u32,
+}
+
+/// Validates the arguments common to `plot` and `animate`, every controller built once, before
+/// anything runs or is written.
+pub fn plan_case_all(
     env: &EnvArgs,
     controllers: Option<&str>,
-    gamma: f64,
+    gamma: Option<f64>,
     case: i64,
-) -> Result<Vec<(table::Row, crate::episode::EpisodeResult)>, CliError> {
+) -> Result<CasePlan, CliError> {
     let config = run_config(env)?;
     let kinds = cli::controllers(controllers, config.robot)?;
-    let gamma = cli::gamma(gamma)?;
+    let gamma = env.chosen_gamma("--gamma", gamma)?.unwrap_or(FIGURE_GAMMA);
     let case = env.case(case)?;
+    let rows = table::rows(&kinds, &[gamma]);
+    table::check_run(&config, &rows, case + 1).map_err(run_error)?;
+    Ok(CasePlan { config, rows, case })
+}
+
+/// Runs every row of `plan`, recording the trajectories.
+pub fn run_case_all(
+    plan: &CasePlan,
+) -> Result<Vec<(table::Row, crate::episode::EpisodeResult)>, CliError> {
     let mut out = Vec::new();
-    for row in table::rows(&kinds, &[gamma]) {
-        let e = table::run_case(&config, &row, case, true).map_err(run_error)?;
-        out.push((row, e));
+    for row in &plan.rows {
+        let e = table::run_case(&plan.config, row, plan.case, true).map_err(run_error)?;
+        out.push((*row, e));
     }
     Ok(out)
 }

@@ -218,6 +218,20 @@ pub fn read_rows(text: &str) -> Result<Vec<RowOutcomes>, ReadError> {
     Ok(rows)
 }
 
+/// `ORCA 12, Ours 0.10 8, ...`: every row with its number of cases, when the rows do not all
+/// hold the same number; `None` when they do.
+pub fn unequal_case_counts(rows: &[RowOutcomes]) -> Option<String> {
+    let first = rows.first()?.success.len();
+    if rows.iter().all(|r| r.success.len() == first) {
+        return None;
+    }
+    let items: Vec<String> = rows
+        .iter()
+        .map(|r| format!("{} {}", r.key.label(), r.success.len()))
+        .collect();
+    Some(items.join(", "))
+}
+
 /// The paper's claimed order of success, best first.
 pub const PAPER_ORDER: [&str; 5] = ["Ours", "SCMPC-CBF", "MPC-D-CBF", "MPC-DC", "ORCA"];
 
@@ -494,6 +508,27 @@ mod tests {
         let text = format_pairs(&cmp);
         assert!(text.contains("ran no case in common"), "{text}");
         assert!(text.contains("\"RL\" is not one of"), "{text}");
+    }
+
+    #[test]
+    fn unequal_case_counts_name_every_row() {
+        let equal = [
+            line("Ours", Some(0.08), 0, "success"),
+            line("MPC-DC", None, 0, "success"),
+        ];
+        assert_eq!(
+            unequal_case_counts(&read_rows(&equal.join("\n")).unwrap()),
+            None
+        );
+        let unequal = [
+            line("Ours", Some(0.08), 0, "success"),
+            line("Ours", Some(0.08), 1, "success"),
+            line("MPC-DC", None, 0, "success"),
+        ];
+        assert_eq!(
+            unequal_case_counts(&read_rows(&unequal.join("\n")).unwrap()).as_deref(),
+            Some("Ours 0.08 2, MPC-DC 1")
+        );
     }
 
     #[test]

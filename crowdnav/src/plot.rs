@@ -2,7 +2,7 @@
 //! written as SVG and rasterised to PNG.
 
 use crate::cli::{CliError, PlotArgs};
-use crate::commands::{run_case_all, run_config};
+use crate::commands::{plan_case_all, run_case_all};
 use crate::env::Env;
 use crate::output;
 use crate::svg::{self, Panel, Scene};
@@ -35,15 +35,15 @@ pub fn plot_cmd(a: &PlotArgs) -> Result<(), CliError> {
             a.label_every
         )));
     }
-    let config = run_config(&a.env)?;
-    let case = a.env.case(a.case)?;
+    let plan = plan_case_all(&a.env, a.controllers.as_deref(), a.gamma, a.case)?;
+    let (config, case) = (&plan.config, plan.case);
     output::prepare_dir(&a.out).map_err(|e| {
         CliError::input(format!(
             "cannot write to output directory {}: {e}",
             a.out.display()
         ))
     })?;
-    let runs = run_case_all(&a.env, a.controllers.as_deref(), a.gamma, a.case)?;
+    let runs = run_case_all(&plan)?;
     let env =
         Env::new(config.env, config.phase, case).map_err(|e| CliError::input(e.to_string()))?;
     let scene = scene(&env);

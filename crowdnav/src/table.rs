@@ -144,9 +144,22 @@ pub struct RowResult {
     pub episodes: Vec<(u32, EpisodeResult)>,
 }
 
+/// Checks that every row's controller can be built (name, gamma, tuning overrides) and that
+/// cases `0..cases` exist, without running anything.
+pub fn check_run(config: &RunConfig, rows: &[Row], cases: u32) -> Result<(), RunError> {
+    for row in rows {
+        row.controller
+            .build(config.robot, row.gamma, &config.overrides, config.settings)?;
+    }
+    if cases > 0 {
+        Env::new(config.env, config.phase, cases - 1)?;
+    }
+    Ok(())
+}
+
 /// Runs every row on cases `0..cases` with `jobs` workers, showing a progress bar when
-/// `progress` is set. Every controller is built once up front so that an unavailable one is
-/// reported before any work starts.
+/// `progress` is set. The run is checked first ([`check_run`]) so that an unavailable
+/// controller is reported before any work starts.
 pub fn run_table(
     config: &RunConfig,
     rows: &[Row],
@@ -154,14 +167,7 @@ pub fn run_table(
     jobs: usize,
     progress: bool,
 ) -> Result<Vec<RowResult>, RunError> {
-    for row in rows {
-        row.controller
-            .build(config.robot, row.gamma, &config.overrides, config.settings)?;
-    }
-    // Check the case range once before starting.
-    if cases > 0 {
-        Env::new(config.env, config.phase, cases - 1)?;
-    }
+    check_run(config, rows, cases)?;
     let tasks: Vec<(usize, u32)> = (0..rows.len())
         .flat_map(|r| (0..cases).map(move |c| (r, c)))
         .collect();

@@ -243,6 +243,7 @@ fn table(dir: &Path, jobs: &str) -> (String, String) {
         .filter(|n| n.starts_with('.'))
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    assert!(!out_dir.join("INCOMPLETE").exists(), "marker left");
     (
         std::fs::read_to_string(out_dir.join("cases.jsonl")).expect("cases.jsonl"),
         std::fs::read_to_string(out_dir.join("summary.csv")).expect("summary.csv"),
@@ -534,4 +535,285 @@ fn compare_refuses_what_it_cannot_read() {
         &["compare", twice.to_str().expect("utf-8")],
         "appears twice",
     );
+}
+
+#[test]
+fn set_gamma_eta_and_alpha_are_checked_like_the_flags() {
+    for (set, name) in [
+        ("gamma=5", "gamma"),
+        ("gamma=0", "gamma"),
+        ("eta=5", "eta"),
+        ("eta=0.05", "eta"),
+        ("alpha=0", "alpha"),
+    ] {
+        assert_one_line_error(&ours_case_0(&["--set", set]), name);
+    }
+    assert_one_line_error(
+        &ours_case_0(&["--gamma", "0.1", "--set", "gamma=0.12"]),
+        "not both",
+    );
+    assert_one_line_error(
+        &[
+            "table",
+            "--controllers",
+            "Ours",
+            "--gammas",
+            "0.1",
+            "--set",
+            "gamma=0.12",
+            "--cases",
+            "1",
+        ],
+        "not both",
+    );
+    assert_one_line_error(
+        &[
+            "run",
+            "--controller",
+            "MPC-DC",
+            "--case",
+            "0",
+            "--set",
+            "gamma=0.1",
+        ],
+        "takes no",
+    );
+    assert_one_line_error(
+        &ours_case_0(&["--set", "a_max=2", "--set", "a_max=3"]),
+        "twice",
+    );
+}
+
+#[test]
+fn a_gamma_set_by_name_labels_the_output() {
+    let out = crowdnav_ok(&ours_case_0(&["--set", "gamma=0.12", "--set", "eta=0.5"]));
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        text.lines()
+            .next()
+            .is_some_and(|l| l.starts_with("controller Ours  gamma 0.12")),
+        "{text}"
+    );
+    assert!(text.contains("tuning eta=0.5"), "{text}");
+    let dir = scratch("set-gamma");
+    crowdnav_ok(&[
+        "table",
+        "--controllers",
+        "MPC-DC,Ours",
+        "--cases",
+        "1",
+        "--set",
+        "gamma=0.12",
+        "--no-progress",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    let cases = std::fs::read_to_string(dir.join("cases.jsonl")).expect("cases.jsonl");
+    let gammas: Vec<serde_json::Value> = cases
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("json")["gamma"].clone())
+        .collect();
+    assert_eq!(gammas, [serde_json::Value::Null, serde_json::json!(0.12)]);
+    let summary = std::fs::read_to_string(dir.join("summary.csv")).expect("summary.csv");
+    assert!(summary.contains("\nOurs,0.12,1,"), "{summary}");
+}
+
+#[test]
+fn physical_parameters_out_of_range_are_refused() {
+    for (set, name, range) in [
+        ("a_max=-1", "`a_max`", "> 0"),
+        ("v_max=0", "`v_max`", "> 0"),
+        ("r_robot=-5", "`r_robot`", ">= 0"),
+        ("w_pos=-1", "`w_pos`", ">= 0"),
+        ("w_term=-1", "`w_term`", ">= 0"),
+    ] {
+        assert_one_line_error(&ours_case_0(&["--set", set]), name);
+        assert_bad_input(&ours_case_0(&["--set", set]), range);
+    }
+    let unicycle = |set| {
+        [
+            "run",
+            "--robot",
+            "unicycle",
+            "--controller",
+            "MPC-DC",
+            "--case",
+            "0",
+            "--set",
+            set,
+        ]
+    };
+    assert_one_line_error(&unicycle("w_max=0"), "`w_max`");
+    assert_one_line_error(&unicycle("v_min=0.5"), "`v_min`");
+    assert_one_line_error(
+        &[
+            "run",
+            "--controller",
+            "MPC-DC",
+            "--case",
+            "0",
+            "--set",
+            "margin=-0.2",
+        ],
+        "`margin`",
+    );
+    assert_one_line_error(&ours_case_0(&["--set", "dt=5"]), "--time-step");
+    assert_one_line_error(&ours_case_0(&["--set", "gx=1"]), "`gx`");
+}
+
+#[test]
+fn time_steps_and_job_counts_that_would_not_finish_are_refused() {
+    let orca = |dt| {
+        [
+            "run",
+            "--controller",
+            "ORCA",
+            "--case",
+            "0",
+            "--time-step",
+            dt,
+        ]
+    };
+    assert_one_line_error(&orca("1e-9"), "at most 1000000");
+    assert_one_line_error(&orca("1e-5"), "at most 1000000");
+    assert_one_line_error(&orca("30"), "time limit");
+    assert_one_line_error(
+        &[
+            "table",
+            "--controllers",
+            "ORCA",
+            "--cases",
+            "1",
+            "--jobs",
+            "100000",
+        ],
+        "from 1 to 1024",
+    );
+}
+
+/// Each command, failing a check, leaves `dir` as it was: not created.
+#[test]
+fn nothing_is_created_before_every_check_has_passed() {
+    let root = scratch("nothing-created");
+    let new = root.join("new").join("dir");
+    let new_s = new.to_str().expect("utf-8");
+    let file = new.join("a.html");
+    let file_s = file.to_str().expect("utf-8");
+    let traj = new.join("t.csv");
+    let traj_s = traj.to_str().expect("utf-8");
+    let failing: [&[&str]; 6] = [
+        &[
+            "plot",
+            "--case",
+            "0",
+            "--controllers",
+            "PID",
+            "--out",
+            new_s,
+        ],
+        &["plot", "--case", "0", "--set", "a_mx=2", "--out", new_s],
+        &[
+            "animate",
+            "--case",
+            "0",
+            "--controllers",
+            "PID",
+            "--out",
+            file_s,
+        ],
+        &[
+            "animate", "--case", "0", "--set", "a_max=-1", "--out", file_s,
+        ],
+        &[
+            "table",
+            "--controllers",
+            "Ours",
+            "--cases",
+            "1",
+            "--set",
+            "a_mx=2",
+            "--out",
+            new_s,
+        ],
+        &[
+            "run",
+            "--controller",
+            "Ours",
+            "--case",
+            "0",
+            "--set",
+            "a_mx=2",
+            "--trajectory",
+            traj_s,
+        ],
+    ];
+    for args in failing {
+        let out = crowdnav(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(
+            !root.join("new").exists(),
+            "{args:?} created {}",
+            root.join("new").display()
+        );
+    }
+}
+
+fn record(controller: &str, gamma: &str, case: u32) -> String {
+    format!(
+        "{{\"controller\":\"{controller}\",\"gamma\":{gamma},\"case\":{case},\"outcome\":\"success\"}}\n"
+    )
+}
+
+#[test]
+fn compare_warns_when_the_rows_ran_unequal_numbers_of_cases() {
+    let dir = scratch("compare-unequal");
+    let path = dir.join("cases.jsonl");
+    let text = [
+        record("MPC-DC", "null", 0),
+        record("MPC-DC", "null", 1),
+        record("ORCA", "null", 0),
+    ]
+    .concat();
+    std::fs::write(&path, text).expect("write");
+    let out = crowdnav_ok(&["compare", path.to_str().expect("utf-8")]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.starts_with("warning: "), "{stderr}");
+    assert!(stderr.contains("MPC-DC 2, ORCA 1"), "{stderr}");
+    // Equal counts: no warning.
+    std::fs::write(
+        &path,
+        [record("MPC-DC", "null", 0), record("ORCA", "null", 0)].concat(),
+    )
+    .expect("write");
+    let out = crowdnav_ok(&["compare", path.to_str().expect("utf-8")]);
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn an_unfinished_table_directory_is_refused_and_a_finished_run_clears_it() {
+    let dir = scratch("incomplete");
+    let text = [record("MPC-DC", "null", 0), record("ORCA", "null", 0)].concat();
+    std::fs::write(dir.join("cases.jsonl"), text).expect("write");
+    // What an interrupted `table` leaves behind.
+    std::fs::write(dir.join("INCOMPLETE"), "").expect("write");
+    let dir_s = dir.to_str().expect("utf-8");
+    assert_one_line_error(&["compare", dir_s], "unfinished table run");
+    let file = dir.join("cases.jsonl");
+    assert_one_line_error(&["compare", file.to_str().expect("utf-8")], "INCOMPLETE");
+    crowdnav_ok(&[
+        "table",
+        "--controllers",
+        "ORCA,MPC-DC",
+        "--cases",
+        "2",
+        "--no-progress",
+        "--out",
+        dir_s,
+    ]);
+    assert!(!dir.join("INCOMPLETE").exists());
+    crowdnav_ok(&["compare", dir_s]);
 }

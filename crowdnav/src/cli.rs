@@ -114,7 +114,8 @@ pub struct EnvArgs {
     /// Robot model of the MPC controllers.
     #[arg(long, value_enum, default_value = "double-integrator")]
     pub robot: RobotArg,
-    /// Simulation and control time step (s).
+    /// Simulation and control time step (s): at most the time limit, and long enough that an
+    /// episode takes at most 10^6 steps (time limit / time step).
     #[arg(long, default_value_t = 0.2, allow_negative_numbers = true)]
     pub time_step: f64,
     /// Make the robot visible to the humans.

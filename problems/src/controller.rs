@@ -89,6 +89,9 @@ pub enum BrakeReason {
     DistanceViolated,
     /// The solve gave no plan that may be applied.
     NoUsablePlan,
+    /// The solve ran out of the step's time budget
+    /// ([`SOLVE_BUDGET`](crate::registry::SOLVE_BUDGET) for the registry's controllers).
+    OutOfTime,
 }
 
 impl std::fmt::Display for BrakeReason {
@@ -104,6 +107,7 @@ impl std::fmt::Display for BrakeReason {
                 f.write_str("the current state violates a distance constraint")
             }
             BrakeReason::NoUsablePlan => f.write_str("the solve gave no usable plan"),
+            BrakeReason::OutOfTime => f.write_str("the solve ran out of its time budget"),
         }
     }
 }

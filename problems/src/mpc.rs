@@ -8,7 +8,8 @@
 //! input. When the solve fails it brakes to a full stop (paper, Algorithm 1), counts one
 //! solver failure and drops the warm start; so it does, without a solve, when the current state
 //! violates a distance constraint, which MPC-DC imposes from `k = 0` (paper eq. 3). A solve
-//! stopped by its iteration limit at a feasible point is not a failure (see [`usable`]).
+//! stopped by its iteration limit at a feasible point is not a failure (see [`usable`]); one
+//! that runs out of the step's time budget ([`SqpSettings::max_time`]) is.
 //!
 //! When a solve plans to stand still away from the goal, a local minimum of the warm-started
 //! solve, the controller solves again from other rollouts and applies the usable plan with the
@@ -19,7 +20,7 @@ pub use crate::escape::turn_toward;
 use crate::escape::Escape;
 use crate::prediction::predict;
 use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// How a robot model maps observations to the model's state and inputs to actions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -86,6 +87,9 @@ pub struct MpcController<M: OcpModel> {
     escape_u: Vec<f64>,
     best: Plan,
     constraints: Vec<f64>,
+    /// The time budget of one control step (the settings' [`SqpSettings::max_time`]): the
+    /// first solve has all of it, the stall escape what is left.
+    budget: Option<Duration>,
 }
 
 /// A stored iterate of the solver.
@@ -202,6 +206,7 @@ impl<M: OcpModel> MpcController<M> {
                 muu: vec![0.0; n],
             },
             constraints: vec![0.0; m],
+            budget: settings.max_time,
         })
     }
 
@@ -275,7 +280,7 @@ impl<M: OcpModel> MpcController<M> {
         )
     }
 
-    /// A solve stopped by the iteration or time limit or by a numerical failure (a line search
+    /// A solve stopped by the iteration limit or by a numerical failure (a line search
     /// that found no decrease, a QP the QP solver could not solve) before its iterate was
     /// feasible: the iterate's own inputs, rolled out through the exact dynamics with slacks
     /// for the soft rows ([`OcpSolver::roll_out_inputs`]), become the plan if that plan meets
@@ -285,7 +290,7 @@ impl<M: OcpModel> MpcController<M> {
     fn usable_after_rollout(&mut self, r: &SolveResult) -> bool {
         matches!(
             r.status,
-            SolveStatus::MaxIterations | SolveStatus::TimeLimit | SolveStatus::NumericalError
+            SolveStatus::MaxIterations | SolveStatus::NumericalError
         ) && self.solver.roll_out_inputs() <= self.solver.sqp().settings().tol_feasibility
     }
 
@@ -320,10 +325,26 @@ impl<M: OcpModel> MpcController<M> {
     /// evaluated at the plan itself, which for a plan applied after the rollout of its inputs
     /// is not the solve's); every other plan is dropped. Only converged or feasible candidates
     /// count ([`usable`]). Returns whether a usable plan is in place.
-    fn escape_stall(&mut self, obs: &Observation<'_>) -> bool {
+    fn escape_stall(&mut self, obs: &Observation<'_>, start: Instant) -> bool {
         let Some(escape) = self.escape else {
             return true;
         };
+        let in_place = self.escape_within_budget(escape, obs, start);
+        if let Some(b) = self.budget {
+            // The budget the solver was built with, which it accepted then.
+            let _ = self.solver.set_max_time(Some(b));
+        }
+        in_place
+    }
+
+    /// [`escape_stall`](Self::escape_stall) with an escape, each candidate solved within what is
+    /// left of the step's budget; no candidate is tried once it is spent.
+    fn escape_within_budget(
+        &mut self,
+        escape: Escape,
+        obs: &Observation<'_>,
+        start: Instant,
+    ) -> bool {
         self.best.save(&self.solver);
         let mut best = self
             .solver
@@ -337,6 +358,12 @@ impl<M: OcpModel> MpcController<M> {
         // The last solve's plan is in the solver: no restore needed if it is the best.
         let mut best_is_last = true;
         for i in 0..escape.candidates() {
+            if let Some(b) = self.budget {
+                let left = b.saturating_sub(start.elapsed());
+                if left.is_zero() || self.solver.set_max_time(Some(left)).is_err() {
+                    break;
+                }
+            }
             escape.rollout(
                 i,
                 &self.x0,
@@ -365,14 +392,17 @@ impl<M: OcpModel> MpcController<M> {
 
     /// One control step up to the plan: load the observation, check the current state, solve
     /// and escape a stall. `Ok` when a usable plan is in the solver.
-    fn step(&mut self, obs: &Observation<'_>) -> Result<(), BrakeReason> {
+    fn step(&mut self, obs: &Observation<'_>, start: Instant) -> Result<(), BrakeReason> {
         self.load(obs)?;
         if !self.initial_distance_holds() {
             return Err(BrakeReason::DistanceViolated);
         }
         let r = self.solver.solve();
+        if r.status == SolveStatus::TimeLimit {
+            return Err(BrakeReason::OutOfTime);
+        }
         let planned = (self.usable(&r) || self.usable_after_rollout(&r))
-            && (!self.stalls(obs) || self.escape_stall(obs));
+            && (!self.stalls(obs) || self.escape_stall(obs, start));
         if planned {
             Ok(())
         } else {
@@ -412,7 +442,7 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         if self.warm {
             self.solver.shift_warm_start();
         }
-        let step = self.step(obs);
+        let step = self.step(obs, start);
         let solve_time = Some(start.elapsed());
         match step {
             Ok(()) => {

@@ -2,8 +2,9 @@
 
 use crate::controller::Controller;
 use crate::mpc::{MpcController, ParamValue, RobotMap};
-use ocp_runtime::{Multistart, OcpModel, SqpMode, SqpSettings};
+use ocp_runtime::{OcpModel, SqpMode, SqpSettings};
 use std::fmt;
+use std::time::Duration;
 
 /// The robot model a controller drives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -250,43 +251,30 @@ pub fn tuning(
     Ok(t)
 }
 
-/// The SQP settings every paper controller uses.
+/// The wall-clock budget of one control step of every MPC controller: half the 0.2 s control
+/// period, so that a step that runs out still leaves time to apply the brake. A solve stopped
+/// by it brakes (a solver failure, [`BrakeReason::OutOfTime`](crate::controller::BrakeReason)),
+/// and the stall escape tries no further rollouts once it is spent.
+pub const SOLVE_BUDGET: Duration = Duration::from_millis(100);
+
+/// The SQP settings every paper controller uses: [`SqpSettings::closed_loop`] with the time
+/// budget [`SOLVE_BUDGET`] ([`SqpSettings::real_time`]).
 ///
 /// Closed-loop settings, not the runtime's defaults: feasibility stays at `1e-6` (the CBF and
-/// bound rows are the safety guarantee), while the scaled stationarity is `1e-4`, the
-/// complementarity `1e-5` and the QP tolerance `1e-7`, and Clarabel may step 99.9 % of the way
-/// to the cone boundary instead of 99 %. In the closed-loop bench
-/// (`problems/benches/closed_loop.rs`, double-integrator "Ours") this takes about 30 % fewer
-/// interior-point iterations per control step than the defaults, with the same statuses and
-/// the same closed-loop outcome (goals reached, clearance); the first input stays within about
-/// 1e-3 (p99) of the fully converged one. See `docs/performance.md`.
-///
-/// No restart from inside the bounds before an `Infeasible` verdict
-/// ([`SqpSettings::infeasibility_restart`]): without it an infeasible verdict takes fewer SQP
-/// iterations, which saves the hard controllers 10-18 % of their solve time while changing
-/// their success by at most one episode per row (`docs/performance.md`).
-///
-/// No multistart either ([`SqpSettings::multistart`]): a failed solve brakes at once, as
-/// with the paper's single-start IPOPT. Restarts help the hard baselines most, leave "Ours"
-/// at gamma 0.08 as it is, and would take the tables past their time budget
-/// (`docs/controllers.md`).
-///
-/// A second-order correction whose QP the guessed active set does not answer is skipped
-/// ([`SqpSettings::second_order_correction_unguessed`] off): in the closed-loop bench of
-/// `docs/performance.md` an interior-point solve of such a correction cost as much as the
-/// step's own QP, and skipping it lowers the p99 of a step by about a fifth (the same SQP
-/// iterations to within 1 %).
+/// bound rows are the safety guarantee), while stationarity, complementarity and the QP
+/// tolerance are looser; in the closed-loop bench (`problems/benches/closed_loop.rs`) this
+/// takes about 30 % fewer interior-point iterations per step with the same statuses, and the
+/// first input stays within about 1e-3 (p99) of the fully converged one. Without the restart
+/// from inside the bounds and without multistart a failed solve brakes at once, as with the
+/// paper's single-start IPOPT; restarts help the hard baselines most and would take the
+/// tables past their time budget (`docs/controllers.md`). Second-order corrections the
+/// guessed active set cannot answer are skipped: an interior-point solve of one costs as much
+/// as the step's own QP (`docs/performance.md`).
 pub fn settings() -> SqpSettings {
-    SqpSettings::builder()
-        .tol_stationarity(1e-4)
-        .tol_complementarity(1e-5)
-        .qp_tol(1e-7)
-        .qp_max_step_fraction(0.999)
-        .infeasibility_restart(false)
-        .multistart(Multistart::Off)
-        .second_order_correction_unguessed(false)
-        .build()
-        .unwrap_or_default()
+    SqpSettings {
+        max_time: Some(SOLVE_BUDGET),
+        ..SqpSettings::closed_loop()
+    }
 }
 
 /// [`settings`] with the iteration scheme `mode`: full SQP (the tables' default) or one

@@ -9,6 +9,7 @@ use crate::diff::Diff;
 use crate::ir::{Graph, Id, Var};
 use crate::items::{bound, safety, SafetySpec, Scalar};
 use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
+use crate::names::constant;
 use crate::parse::{Block, Decl, Header, Section, Spec, Stmt};
 use syn::{BinOp, Expr, Ident};
 
@@ -314,6 +315,13 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
     };
     let declare = |d: &mut Decls, name: &Ident, sym: Sym| {
         let s = name.to_string();
+        if constant(&s).is_some() {
+            // Reported, but still declared: the rest of the spec then checks as written.
+            cx.error(
+                name,
+                format!("`{s}` is a built-in constant and cannot be declared; choose another name"),
+            );
+        }
         match d.syms.entry(s) {
             std::collections::hash_map::Entry::Vacant(e) => {
                 e.insert(sym);

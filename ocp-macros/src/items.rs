@@ -3,6 +3,7 @@
 use crate::check::BoundSpec;
 use crate::ctxt::Ctxt;
 use crate::lower::{number, Sym, Symbols};
+use crate::names::constant;
 use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
 
 /// A constant or `scale * p[index]` (mirrors `ocp_runtime::Scalar`).
@@ -65,10 +66,17 @@ fn param_index(syms: &Symbols, e: &Expr) -> Option<usize> {
     }
 }
 
+fn ident_text(path: &syn::Path) -> Option<String> {
+    path.get_ident().map(|i| i.to_string())
+}
+
 fn scalar_form(syms: &Symbols, e: &Expr) -> Option<Scalar> {
     match e {
         Expr::Lit(l) => number(&l.lit).filter(|v| v.is_finite()).map(Scalar::Const),
         Expr::Paren(p) => scalar_form(syms, &p.expr),
+        Expr::Path(p) if !syms.contains_key(&ident_text(&p.path)?) => {
+            constant(&ident_text(&p.path)?).map(Scalar::Const)
+        }
         Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => match scalar_form(syms, &u.expr)? {
             Scalar::Const(v) => Some(Scalar::Const(-v)),
             Scalar::Param(i, s) => Some(Scalar::Param(i, -s)),

@@ -67,7 +67,8 @@
 //!   by one expression without `;`. The terminal cost must not read inputs; a barrier must not
 //!   read inputs and must depend on a state; obstacle fields are read only in barriers.
 //! - `bounds { name: lo..=hi, .. }`: states or inputs, each side optional (`lo..`, `..=hi`).
-//!   A side is a number literal, a scalar parameter `p`, `-p`, or `literal * p`.
+//!   A side is a number literal, a built-in constant, a scalar parameter `p`, `-p`, or
+//!   `literal * p`.
 //! - `path { a >= b; c <= d; }`: rows, with `let` bindings allowed between them. The value of a
 //!   row is `a - b` for `a >= b` and `b - a` for `a <= b`, constrained `>= 0`. Rows whose value
 //!   depends on an input become `StageFn::Path` (imposed at `k = 0..N-1`); the others become
@@ -77,12 +78,15 @@
 //!   `degree = d` overriding the computed relative degree. Rates and penalties are parameters
 //!   or number literals.
 //!
-//! Expressions use `+ - * /`, unary `-`, parentheses, number literals, declared names, `let`
+//! Expressions use `+ - * /`, unary `-`, parentheses, number literals, the built-in constants
+//! `PI`, `E` and `TAU` (the `f64` constants of the same names), declared names, `let`
 //! names, vector elements `goal[1]` (literal index, range checked), and the functions `sqrt,
 //! exp, ln, sin, cos, tan, tanh, atan2, hypot, powi, powf`, as methods (`x.sqrt()`,
 //! `y.atan2(x)`, `a.hypot(b)`, `x.powi(2)`, `x.powf(y)`) or free calls (`sqrt(x)`,
 //! `atan2(y, x)`). The exponent of `powi` is an integer literal. Non-smooth functions (`abs`,
-//! `min`, `max`, `signum`, `floor`, ...) are rejected.
+//! `min`, `max`, `signum`, `floor`, ...) are rejected. The names `PI`, `E` and `TAU` are
+//! reserved: declaring one, or binding one with `let`, is an error (so a constant never
+//! silently changes meaning).
 //!
 //! # Derivative conventions
 //!
@@ -134,6 +138,7 @@ mod emit;
 mod ir;
 mod items;
 mod lower;
+mod names;
 mod parse;
 
 /// Declares an optimal-control problem (grammar documented in the crate docs).

@@ -5,6 +5,7 @@
 
 use crate::ctxt::Ctxt;
 use crate::ir::{Graph, Id, Op1, Op2, Var};
+use crate::names::constant;
 use std::collections::HashMap;
 use syn::{BinOp, Expr, Lit, UnOp};
 
@@ -77,6 +78,13 @@ impl Scope<'_> {
             cx.error(
                 name,
                 format!("`{s}` is already declared; a `let` cannot rebind it"),
+            );
+            return;
+        }
+        if constant(&s).is_some() {
+            cx.error(
+                name,
+                format!("`{s}` is a built-in constant; a `let` cannot rebind it"),
             );
             return;
         }
@@ -173,7 +181,13 @@ impl Scope<'_> {
             }
         }
         let Some(&sym) = self.syms.get(&s) else {
-            return cx.none(id, format!("unknown name `{s}`"));
+            return match (constant(&s), index) {
+                (Some(v), None) => Some(g.constant(v)),
+                (Some(_), Some(_)) => {
+                    cx.none(whole, format!("`{s}` is a constant and cannot be indexed"))
+                }
+                (None, _) => cx.none(id, format!("unknown name `{s}`")),
+            };
         };
         let vector = |base: usize, len: Option<usize>| -> Result<usize, String> {
             match (len, index) {

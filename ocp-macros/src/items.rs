@@ -37,8 +37,8 @@ pub struct SafetySpec {
     pub kind: SafetyKind,
 }
 
-const SCALAR_FORMS: &str =
-    "expected a number literal, a scalar parameter, `-parameter` or `literal * parameter`";
+const SCALAR_FORMS: &str = "expected a constant, or a scalar parameter scaled by a constant \
+     (such as `1.5`, `-PI`, `a_max`, `-a_max`, `0.5 * a_max`, `a_max * 0.5`, `a_max / 2.0`)";
 
 fn param_index(syms: &Symbols, e: &Expr) -> Option<usize> {
     match e {
@@ -70,10 +70,13 @@ fn ident_text(path: &syn::Path) -> Option<String> {
     path.get_ident().map(|i| i.to_string())
 }
 
+/// The value of a bound side or rate: constant arithmetic (`+ - * /` on literals and built-in
+/// constants) and one parameter scaled by a constant, in either order.
 fn scalar_form(syms: &Symbols, e: &Expr) -> Option<Scalar> {
     match e {
         Expr::Lit(l) => number(&l.lit).filter(|v| v.is_finite()).map(Scalar::Const),
         Expr::Paren(p) => scalar_form(syms, &p.expr),
+        Expr::Group(g) => scalar_form(syms, &g.expr),
         Expr::Path(p) if !syms.contains_key(&ident_text(&p.path)?) => {
             constant(&ident_text(&p.path)?).map(Scalar::Const)
         }
@@ -81,14 +84,34 @@ fn scalar_form(syms: &Symbols, e: &Expr) -> Option<Scalar> {
             Scalar::Const(v) => Some(Scalar::Const(-v)),
             Scalar::Param(i, s) => Some(Scalar::Param(i, -s)),
         },
-        Expr::Binary(b) if matches!(b.op, BinOp::Mul(_)) => {
-            let Scalar::Const(c) = scalar_form(syms, &b.left)? else {
-                return None;
-            };
-            param_index(syms, &b.right).map(|i| Scalar::Param(i, c))
-        }
+        Expr::Binary(b) => combine(
+            &b.op,
+            scalar_form(syms, &b.left)?,
+            scalar_form(syms, &b.right)?,
+        ),
         _ => param_index(syms, e).map(|i| Scalar::Param(i, 1.0)),
     }
+}
+
+/// `l op r` when the result is still a constant or a scaled parameter, with a finite value
+/// (a division by zero has none).
+fn combine(op: &BinOp, l: Scalar, r: Scalar) -> Option<Scalar> {
+    use Scalar::{Const, Param};
+    let s = match (op, l, r) {
+        (BinOp::Add(_), Const(a), Const(b)) => Const(a + b),
+        (BinOp::Sub(_), Const(a), Const(b)) => Const(a - b),
+        (BinOp::Mul(_), Const(a), Const(b)) => Const(a * b),
+        (BinOp::Mul(_), Const(c), Param(i, s)) | (BinOp::Mul(_), Param(i, s), Const(c)) => {
+            Param(i, c * s)
+        }
+        (BinOp::Div(_), Const(a), Const(b)) if b != 0.0 => Const(a / b),
+        (BinOp::Div(_), Param(i, s), Const(c)) if c != 0.0 => Param(i, s / c),
+        _ => return None,
+    };
+    let value = match s {
+        Const(v) | Param(_, v) => v,
+    };
+    value.is_finite().then_some(s)
 }
 
 /// A bound or rate value.

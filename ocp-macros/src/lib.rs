@@ -67,16 +67,18 @@
 //!   by one expression without `;`. The terminal cost must not read inputs; a barrier must not
 //!   read inputs and must depend on a state; obstacle fields are read only in barriers.
 //! - `bounds { name: lo..=hi, .. }`: states or inputs, each side optional (`lo..`, `..=hi`).
-//!   A side is a number literal, a built-in constant, a scalar parameter `p`, `-p`, or
-//!   `literal * p`.
+//!   A side is a constant (number literals and built-in constants combined with `+ - * /` and
+//!   unary `-`) or one scalar parameter scaled by a constant on either side: `p`, `-p`,
+//!   `0.5 * p`, `p * 0.5`, `p / 2.0`, `-(p / 4.0)`. A side with a non-finite value (such as a
+//!   division by zero) is an error.
 //! - `path { a >= b; c <= d; }`: rows, with `let` bindings allowed between them. The value of a
 //!   row is `a - b` for `a >= b` and `b - a` for `a <= b`, constrained `>= 0`. Rows whose value
 //!   depends on an input become `StageFn::Path` (imposed at `k = 0..N-1`); the others become
 //!   `StageFn::StatePath` (imposed at `k = 1..N`), both in source order.
 //! - Safety lines: `distance(h);`, `dcbf(h, gamma);`, `soft_dcbf(h, gamma, alpha);` with an
 //!   optional `norm = l1` (the default) or `norm = l2sq`, and `gcbf(h, eta);` with an optional
-//!   `degree = d` overriding the computed relative degree. Rates and penalties are parameters
-//!   or number literals.
+//!   `degree = d` overriding the computed relative degree. Rates and penalties take the forms
+//!   of a bound side (`gamma`, `0.1`, `gamma / 2.0`, ...).
 //!
 //! Expressions use `+ - * /`, unary `-`, parentheses, number literals, the built-in constants
 //! `PI`, `E` and `TAU` (the `f64` constants of the same names), declared names, `let`

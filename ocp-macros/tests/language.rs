@@ -1,5 +1,5 @@
 //! Accepted syntax of the spec language, checked on the emitted models: the built-in
-//! constants `PI`, `E`, `TAU`.
+//! constants `PI`, `E`, `TAU` and the forms a bound side or rate may take.
 
 mod common;
 
@@ -27,7 +27,36 @@ ocp_macros::ocp! {
     bounds { th: -PI..=PI, w: ..=TAU, tq: -E..=E }
     path { w * PI <= E + tq; }
     barrier h { th - c * PI }
-    dcbf(h, PI);
+    dcbf(h, PI / 10.0);
+}
+
+ocp_macros::ocp! {
+    /// Bound sides and rates in every accepted form: constant arithmetic, and one parameter
+    /// scaled by a constant on either side of `*` or divided by a constant.
+    pub struct Sides;
+    horizon = 3;
+    states { x1, x2, x3 }
+    inputs { u1, u2, u3 }
+    params { dt, a_max, gamma, alpha, w[2] }
+    obstacles[1] { c }
+    dynamics {
+        x1 = x1 + dt * u1;
+        x2 = x2 + dt * u2;
+        x3 = x3 + dt * u3;
+    }
+    stage_cost { u1 * u1 + u2 * u2 + u3 * u3 }
+    bounds {
+        u1: -a_max..=a_max,
+        u2: -(0.5 * a_max)..=a_max / 2.0,
+        u3: a_max * -2.0..=(a_max * 0.25) * 4.0,
+        x1: -PI / 4.0..=w[1] * 3.0,
+        x2: 1.0 / 3.0..=-(w[0] / -8.0),
+        x3: 2.0 - 0.5 * 3.0..,
+    }
+    barrier h { x1 - c }
+    barrier h2 { x2 - c }
+    dcbf(h, gamma / 2.0);
+    soft_dcbf(h2, 0.5 * gamma, alpha * 10.0);
 }
 
 fn c(v: f64) -> H {
@@ -109,7 +138,80 @@ fn constants_in_bounds_and_rates() {
     assert_eq!(
         l.safety[0].kind,
         SafetyKind::Dcbf {
-            gamma: Scalar::Const(PI)
+            gamma: Scalar::Const(PI / 10.0)
+        }
+    );
+}
+
+fn param(index: usize, scale: f64) -> Option<Scalar> {
+    Some(Scalar::Param { index, scale })
+}
+
+#[test]
+fn bound_sides_scale_a_parameter_in_either_order() {
+    let l = Sides.layout();
+    let a_max = Sides::PARAM_A_MAX;
+    let w = Sides::PARAM_W;
+    let input: Vec<_> = l.input_bounds.iter().map(|b| (b.lower, b.upper)).collect();
+    assert_eq!(
+        input,
+        [
+            (param(a_max, -1.0), param(a_max, 1.0)),
+            (param(a_max, -0.5), param(a_max, 0.5)),
+            (param(a_max, -2.0), param(a_max, 1.0)),
+        ]
+    );
+    let state: Vec<_> = l.state_bounds.iter().map(|b| (b.lower, b.upper)).collect();
+    assert_eq!(
+        state,
+        [
+            (Some(Scalar::Const(-PI / 4.0)), param(w + 1, 3.0)),
+            (Some(Scalar::Const(1.0 / 3.0)), param(w, 0.125)),
+            (Some(Scalar::Const(0.5)), None),
+        ]
+    );
+    // The values the solver reads for one parameter vector, against the spec by hand.
+    let p = [0.1, 2.0, 0.4, 30.0, -1.5, 0.7];
+    let value = |s: Option<Scalar>| s.map(|s| s.value(&p));
+    let b = &l.input_bounds[1];
+    assert_eq!((value(b.lower), value(b.upper)), (Some(-1.0), Some(1.0)));
+    let b = &l.state_bounds[0];
+    assert_eq!(value(b.upper), Some(0.7 * 3.0));
+    let b = &l.state_bounds[1];
+    assert_eq!(value(b.upper), Some(-(-1.5 / -8.0)));
+}
+
+#[test]
+fn rates_scale_a_parameter_in_either_order() {
+    let l = Sides.layout();
+    let (gamma, alpha) = (Sides::PARAM_GAMMA, Sides::PARAM_ALPHA);
+    assert_eq!(
+        l.safety[0].kind,
+        SafetyKind::Dcbf {
+            gamma: Scalar::Param {
+                index: gamma,
+                scale: 0.5
+            }
+        }
+    );
+    let SafetyKind::SoftDcbf {
+        gamma: g, penalty, ..
+    } = l.safety[1].kind
+    else {
+        panic!("expected a soft D-CBF, found {:?}", l.safety[1].kind);
+    };
+    assert_eq!(
+        g,
+        Scalar::Param {
+            index: gamma,
+            scale: 0.5
+        }
+    );
+    assert_eq!(
+        penalty,
+        Scalar::Param {
+            index: alpha,
+            scale: 10.0
         }
     );
 }

@@ -9,7 +9,7 @@ use crate::diff::Diff;
 use crate::ir::{Graph, Id, Var};
 use crate::items::{bound, safety, SafetySpec, Scalar};
 use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
-use crate::names::constant;
+use crate::names::{constant, did_you_mean};
 use crate::parse::{Block, Decl, Header, Section, Spec, Stmt};
 use syn::{BinOp, Expr, Ident};
 
@@ -442,7 +442,13 @@ fn dynamics(
                         target,
                         format!("`{target}` is not a state; `dynamics` assigns states only"),
                     ),
-                    None => cx.error(target, format!("unknown name `{target}`")),
+                    None => {
+                        let hint = did_you_mean(
+                            &target.to_string(),
+                            decls.states.iter().map(String::as_str),
+                        );
+                        cx.error(target, format!("unknown name `{target}`{hint}"))
+                    }
                 }
             }
             Stmt::Expr(e) => cx.error(

@@ -3,7 +3,7 @@
 use crate::check::BoundSpec;
 use crate::ctxt::Ctxt;
 use crate::lower::{number, Sym, Symbols};
-use crate::names::constant;
+use crate::names::{constant, did_you_mean, CONSTANTS};
 use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
 
 /// A constant or `scale * p[index]` (mirrors `ocp_runtime::Scalar`).
@@ -114,13 +114,82 @@ fn combine(op: &BinOp, l: Scalar, r: Scalar) -> Option<Scalar> {
     value.is_finite().then_some(s)
 }
 
-/// A bound or rate value.
+/// A bound or rate value. When `e` has none of the accepted forms, the names it reads that are
+/// unknown (with a suggestion) or not parameters are reported; otherwise the accepted forms.
 pub fn scalar(cx: &Ctxt, syms: &Symbols, e: &Expr) -> Option<Scalar> {
     let s = scalar_form(syms, e);
     if s.is_none() {
-        cx.error(e, SCALAR_FORMS);
+        let mut names = Vec::new();
+        names_read(e, &mut names);
+        let mut reported = Vec::new();
+        for id in names {
+            let text = id.to_string();
+            if reported.contains(&text) {
+                continue;
+            }
+            if let Some(msg) = not_a_parameter(syms, &text) {
+                cx.error(id, msg);
+                reported.push(text);
+            }
+        }
+        if reported.is_empty() {
+            cx.error(e, SCALAR_FORMS);
+        }
     }
     s
+}
+
+/// The bare names an expression reads, in source order (called functions are not names).
+fn names_read<'e>(e: &'e Expr, out: &mut Vec<&'e Ident>) {
+    match e {
+        Expr::Path(p) => out.extend(p.path.get_ident()),
+        Expr::Paren(p) => names_read(&p.expr, out),
+        Expr::Group(g) => names_read(&g.expr, out),
+        Expr::Unary(u) => names_read(&u.expr, out),
+        Expr::Index(ix) => names_read(&ix.expr, out),
+        Expr::Binary(b) => {
+            names_read(&b.left, out);
+            names_read(&b.right, out);
+        }
+        Expr::MethodCall(m) => {
+            names_read(&m.receiver, out);
+            m.args.iter().for_each(|a| names_read(a, out));
+        }
+        Expr::Call(c) => c.args.iter().for_each(|a| names_read(a, out)),
+        _ => {}
+    }
+}
+
+/// Why the name `text` cannot appear in a bound side or rate, if it cannot: it is unknown
+/// (with the closest parameter or constant as a suggestion) or declared as something other
+/// than a parameter.
+fn not_a_parameter(syms: &Symbols, text: &str) -> Option<String> {
+    let kind = match syms.get(text) {
+        None if constant(text).is_some() => return None,
+        None => {
+            let params = syms
+                .iter()
+                .filter(|(_, s)| matches!(s, Sym::Param(..)))
+                .map(|(n, _)| n.as_str());
+            let hint = did_you_mean(text, params.chain(CONSTANTS.iter().map(|c| c.0)));
+            return Some(format!("unknown name `{text}`{hint}"));
+        }
+        Some(Sym::Param(..)) => return None,
+        Some(Sym::State(_)) => "a state",
+        Some(Sym::Input(_)) => "an input",
+        Some(Sym::StageParam(..)) => "a stage parameter",
+        Some(Sym::Obstacle(_)) => "an obstacle field",
+    };
+    Some(format!(
+        "`{text}` is {kind}; a bound side or rate may read only global parameters and constants"
+    ))
+}
+
+/// The declared names a bound may target: states and inputs.
+fn bounded_names(syms: &Symbols) -> impl Iterator<Item = &str> {
+    syms.iter()
+        .filter(|(_, s)| matches!(s, Sym::State(_) | Sym::Input(_)))
+        .map(|(n, _)| n.as_str())
 }
 
 /// One `name: lo..=hi` item; `true` for an input bound.
@@ -136,7 +205,8 @@ pub fn bound(cx: &Ctxt, syms: &Symbols, name: &Ident, e: &Expr) -> Option<(bool,
             None
         }
         None => {
-            cx.error(name, format!("unknown name `{name}`"));
+            let hint = did_you_mean(&name.to_string(), bounded_names(syms));
+            cx.error(name, format!("unknown name `{name}`{hint}"));
             None
         }
     };
@@ -222,7 +292,9 @@ pub fn safety(
     };
     let Some(barrier) = barrier else {
         let e = pos[0];
-        cx.error(e, format!("unknown barrier `{}`", quote::quote!(#e)));
+        let text = quote::quote!(#e).to_string();
+        let hint = did_you_mean(&text, barriers.iter().copied());
+        cx.error(e, format!("unknown barrier `{text}`{hint}"));
         return None;
     };
     let rates: Vec<Option<Scalar>> = pos[1..].iter().map(|e| scalar(cx, syms, e)).collect();

@@ -120,6 +120,11 @@
 //! horizon. On error the struct is still emitted (with a stub impl) so that uses elsewhere do
 //! not produce follow-up errors.
 //!
+//! An unknown name, section keyword or barrier comes with a "did you mean" suggestion when a
+//! known one is within a small edit distance (one edit per three characters, fewer edits than
+//! characters; letter case alone always counts): `w_poss` suggests `w_pos`, `stage_cots`
+//! suggests `stage_cost`.
+//!
 //! # Relative degree
 //!
 //! With `D_1` the states of `x_{t+1}` depending structurally on `u_t` and `D_{j+1}` the states

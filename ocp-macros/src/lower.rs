@@ -5,7 +5,7 @@
 
 use crate::ctxt::Ctxt;
 use crate::ir::{Graph, Id, Op1, Op2, Var};
-use crate::names::constant;
+use crate::names::{constant, did_you_mean, CONSTANTS};
 use std::collections::HashMap;
 use syn::{BinOp, Expr, Lit, UnOp};
 
@@ -91,6 +91,15 @@ impl Scope<'_> {
         if let Some(id) = value {
             self.lets.push((s, id));
         }
+    }
+
+    /// A "did you mean" note for an unknown `name`: the closest declared name, `let` name or
+    /// built-in constant, if one is close.
+    fn suggest(&self, name: &str) -> String {
+        let declared = self.syms.keys().map(String::as_str);
+        let lets = self.lets.iter().map(|(n, _)| n.as_str());
+        let constants = CONSTANTS.iter().map(|c| c.0);
+        did_you_mean(name, declared.chain(lets).chain(constants))
     }
 
     /// Lowers one expression; `None` when it had errors (already reported).
@@ -186,7 +195,7 @@ impl Scope<'_> {
                 (Some(_), Some(_)) => {
                     cx.none(whole, format!("`{s}` is a constant and cannot be indexed"))
                 }
-                (None, _) => cx.none(id, format!("unknown name `{s}`")),
+                (None, _) => cx.none(id, format!("unknown name `{s}`{}", self.suggest(&s))),
             };
         };
         let vector = |base: usize, len: Option<usize>| -> Result<usize, String> {

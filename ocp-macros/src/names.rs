@@ -1,4 +1,5 @@
-//! Name helpers shared by parsing and checking: the built-in constants.
+//! Name helpers shared by parsing and checking: the built-in constants and "did you mean"
+//! suggestions by edit distance.
 
 /// The built-in constants, readable in every expression and bound side.
 pub const CONSTANTS: &[(&str, f64)] = &[
@@ -12,9 +13,98 @@ pub fn constant(name: &str) -> Option<f64> {
     CONSTANTS.iter().find(|(n, _)| *n == name).map(|c| c.1)
 }
 
+/// The number of single-character insertions, deletions and substitutions turning `a` into
+/// `b` (Levenshtein distance), computed row by row.
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let substitute = diagonal + usize::from(ca != *cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitute.min(row[j] + 1).min(diagonal + 1);
+        }
+    }
+    row[b.len()]
+}
+
+/// The largest edit distance at which a candidate still counts as a likely misspelling of a
+/// name of `len` characters: one edit per three characters, at least one, and always fewer
+/// edits than characters (so `g` is not taken for a misspelt `h`).
+fn tolerance(len: usize) -> usize {
+    (len / 3).max(1).min(len.saturating_sub(1))
+}
+
+/// The closest of `candidates` to `name`, if one is close enough to be a likely misspelling.
+/// A candidate differing only in letter case always qualifies. Ties go to the alphabetically
+/// first candidate, so the suggestion does not depend on the order of `candidates`.
+pub fn closest<'a, I>(name: &str, candidates: I) -> Option<&'a str>
+where
+    I: IntoIterator<Item = &'a str>,
+{
+    let limit = tolerance(name.chars().count());
+    let lower = name.to_lowercase();
+    candidates
+        .into_iter()
+        .filter(|c| *c != name)
+        .map(|c| {
+            let d = if c.to_lowercase() == lower {
+                0
+            } else {
+                edit_distance(name, c)
+            };
+            (d, c)
+        })
+        .filter(|(d, _)| *d <= limit)
+        .min()
+        .map(|(_, c)| c)
+}
+
+/// `"; did you mean `x`?"` for the closest candidate, or nothing.
+pub fn did_you_mean<'a, I>(name: &str, candidates: I) -> String
+where
+    I: IntoIterator<Item = &'a str>,
+{
+    match closest(name, candidates) {
+        Some(c) => format!("; did you mean `{c}`?"),
+        None => String::new(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn distances() {
+        assert_eq!(edit_distance("", ""), 0);
+        assert_eq!(edit_distance("abc", ""), 3);
+        assert_eq!(edit_distance("", "ab"), 2);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("stage_cots", "stage_cost"), 2);
+        assert_eq!(edit_distance("vx", "vy"), 1);
+        assert_eq!(edit_distance("px", "px"), 0);
+    }
+
+    #[test]
+    fn suggestions_are_close_and_deterministic() {
+        let names = ["w_pos", "w_u", "w_term", "px", "py"];
+        assert_eq!(closest("w_poss", names), Some("w_pos"));
+        assert_eq!(closest("W_POS", names), Some("w_pos"));
+        // `pz` is one edit from both `px` and `py`: the alphabetically first wins.
+        assert_eq!(closest("pz", names), Some("px"));
+        assert_eq!(closest("pz", names.iter().rev().copied()), Some("px"));
+        // A one-letter name is only matched up to letter case.
+        assert_eq!(closest("g", ["h"]), None);
+        assert_eq!(closest("h", ["H"]), Some("H"));
+        // Far names are not suggested, nor the name itself.
+        assert_eq!(closest("speed", names), None);
+        assert_eq!(closest("px", ["px"]), None);
+        assert_eq!(did_you_mean("speed", names), "");
+        assert_eq!(did_you_mean("w_uu", names), "; did you mean `w_u`?");
+    }
 
     #[test]
     fn constants() {

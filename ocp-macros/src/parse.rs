@@ -1,6 +1,7 @@
 //! Syntax tree of an `ocp!` spec. Parsing only checks the shape of the input; meaning (names,
 //! arities, required sections, ...) is checked by `check`, which reports every problem at once.
 
+use crate::names::closest;
 use proc_macro2::TokenStream;
 use syn::parse::{Parse, ParseStream};
 use syn::punctuated::Punctuated;
@@ -125,8 +126,37 @@ fn braced_block(input: ParseStream) -> syn::Result<Block> {
     content.parse()
 }
 
-const SECTIONS: &str = "horizon, states, inputs, params, stage_params, obstacles, dynamics, \
-     stage_cost, terminal_cost, bounds, path, barrier, distance, dcbf, soft_dcbf, gcbf";
+const SECTIONS: &[&str] = &[
+    "horizon",
+    "states",
+    "inputs",
+    "params",
+    "stage_params",
+    "obstacles",
+    "dynamics",
+    "stage_cost",
+    "terminal_cost",
+    "bounds",
+    "path",
+    "barrier",
+    "distance",
+    "dcbf",
+    "soft_dcbf",
+    "gcbf",
+];
+
+/// The error for an unknown section keyword: the closest keyword when one is close, the whole
+/// list otherwise.
+fn unknown_section(key: &Ident, text: &str) -> syn::Error {
+    let msg = match closest(text, SECTIONS.iter().copied()) {
+        Some(c) => format!("unknown section `{text}`; did you mean `{c}`?"),
+        None => format!(
+            "unknown section `{text}`; expected one of: {}",
+            SECTIONS.join(", ")
+        ),
+    };
+    syn::Error::new(key.span(), msg)
+}
 
 impl Parse for Section {
     fn parse(input: ParseStream) -> syn::Result<Self> {
@@ -173,12 +203,7 @@ impl Parse for Section {
                 input.parse::<Token![;]>()?;
                 Section::Safety(key, args.into_iter().collect(), paren.span.join())
             }
-            other => {
-                return Err(syn::Error::new(
-                    key.span(),
-                    format!("unknown section `{other}`; expected one of: {SECTIONS}"),
-                ))
-            }
+            other => return Err(unknown_section(&key, other)),
         };
         Ok(section)
     }

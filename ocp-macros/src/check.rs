@@ -447,7 +447,7 @@ fn dynamics(
                             &target.to_string(),
                             decls.states.iter().map(String::as_str),
                         );
-                        cx.error(target, format!("unknown name `{target}`{hint}"))
+                        cx.unknown_name(target, &hint)
                     }
                 }
             }

@@ -121,18 +121,11 @@ pub fn scalar(cx: &Ctxt, syms: &Symbols, e: &Expr) -> Option<Scalar> {
     if s.is_none() {
         let mut names = Vec::new();
         names_read(e, &mut names);
-        let mut reported = Vec::new();
+        let mut reported = false;
         for id in names {
-            let text = id.to_string();
-            if reported.contains(&text) {
-                continue;
-            }
-            if let Some(msg) = not_a_parameter(syms, &text) {
-                cx.error(id, msg);
-                reported.push(text);
-            }
+            reported |= report_non_parameter(cx, syms, id);
         }
-        if reported.is_empty() {
+        if !reported {
             cx.error(e, SCALAR_FORMS);
         }
     }
@@ -160,29 +153,33 @@ fn names_read<'e>(e: &'e Expr, out: &mut Vec<&'e Ident>) {
     }
 }
 
-/// Why the name `text` cannot appear in a bound side or rate, if it cannot: it is unknown
-/// (with the closest parameter or constant as a suggestion) or declared as something other
-/// than a parameter.
-fn not_a_parameter(syms: &Symbols, text: &str) -> Option<String> {
-    let kind = match syms.get(text) {
-        None if constant(text).is_some() => return None,
+/// Reports `id` if it cannot appear in a bound side or rate: it is unknown (with the closest
+/// parameter or constant as a suggestion) or declared as something other than a parameter.
+/// Returns whether it reported.
+fn report_non_parameter(cx: &Ctxt, syms: &Symbols, id: &Ident) -> bool {
+    let text = id.to_string();
+    let kind = match syms.get(&text) {
+        None if constant(&text).is_some() => return false,
         None => {
             let params = syms
                 .iter()
                 .filter(|(_, s)| matches!(s, Sym::Param(..)))
                 .map(|(n, _)| n.as_str());
-            let hint = did_you_mean(text, params.chain(CONSTANTS.iter().map(|c| c.0)));
-            return Some(format!("unknown name `{text}`{hint}"));
+            let hint = did_you_mean(&text, params.chain(CONSTANTS.iter().map(|c| c.0)));
+            cx.unknown_name(id, &hint);
+            return true;
         }
-        Some(Sym::Param(..)) => return None,
+        Some(Sym::Param(..)) => return false,
         Some(Sym::State(_)) => "a state",
         Some(Sym::Input(_)) => "an input",
         Some(Sym::StageParam(..)) => "a stage parameter",
         Some(Sym::Obstacle(_)) => "an obstacle field",
     };
-    Some(format!(
+    let msg = format!(
         "`{text}` is {kind}; a bound side or rate may read only global parameters and constants"
-    ))
+    );
+    cx.error_once(msg.clone(), id, msg);
+    true
 }
 
 /// The declared names a bound may target: states and inputs.
@@ -206,7 +203,7 @@ pub fn bound(cx: &Ctxt, syms: &Symbols, name: &Ident, e: &Expr) -> Option<(bool,
         }
         None => {
             let hint = did_you_mean(&name.to_string(), bounded_names(syms));
-            cx.error(name, format!("unknown name `{name}`{hint}"));
+            cx.unknown_name(name, &hint);
             None
         }
     };

@@ -120,6 +120,10 @@
 //! horizon. On error the struct is still emitted (with a stub impl) so that uses elsewhere do
 //! not produce follow-up errors.
 //!
+//! A cause is reported once per name, at its first occurrence, with the number of
+//! occurrences when there are several (`unknown name `spd` (4 occurrences, the first is
+//! shown)`), and a `let` whose value has errors adds none where it is used.
+//!
 //! An unknown name, section keyword or barrier comes with a "did you mean" suggestion when a
 //! known one is within a small edit distance (one edit per three characters, fewer edits than
 //! characters; letter case alone always counts): `w_poss` suggests `w_pos`, `stage_cots`

@@ -42,8 +42,9 @@ pub enum Context {
 pub struct Scope<'a> {
     /// Declared names.
     pub syms: &'a Symbols,
-    /// `let` bindings so far, latest last (later ones shadow earlier ones).
-    pub lets: Vec<(String, Id)>,
+    /// `let` bindings so far, latest last (later ones shadow earlier ones); `None` for a
+    /// binding whose value had errors, so that its uses add no further errors.
+    pub lets: Vec<(String, Option<Id>)>,
     /// What the block may read.
     pub context: Context,
     /// Name of the block for messages (`"terminal cost"`, ``"barrier `h`"``).
@@ -88,9 +89,7 @@ impl Scope<'_> {
             );
             return;
         }
-        if let Some(id) = value {
-            self.lets.push((s, id));
-        }
+        self.lets.push((s, value));
     }
 
     /// A "did you mean" note for an unknown `name`: the closest declared name, `let` name or
@@ -186,16 +185,19 @@ impl Scope<'_> {
         let s = id.to_string();
         if index.is_none() {
             if let Some((_, v)) = self.lets.iter().rev().find(|(n, _)| *n == s) {
-                return Some(*v);
+                return *v;
             }
         }
         let Some(&sym) = self.syms.get(&s) else {
             return match (constant(&s), index) {
                 (Some(v), None) => Some(g.constant(v)),
                 (Some(_), Some(_)) => {
-                    cx.none(whole, format!("`{s}` is a constant and cannot be indexed"))
+                    cx.none_once(whole, format!("`{s}` is a constant and cannot be indexed"))
                 }
-                (None, _) => cx.none(id, format!("unknown name `{s}`{}", self.suggest(&s))),
+                (None, _) => {
+                    cx.unknown_name(id, &self.suggest(&s));
+                    None
+                }
             };
         };
         let vector = |base: usize, len: Option<usize>| -> Result<usize, String> {
@@ -234,7 +236,7 @@ impl Scope<'_> {
         };
         match var {
             Ok(v) => Some(g.var(v)),
-            Err(msg) => cx.none(whole, msg),
+            Err(msg) => cx.none_once(whole, msg),
         }
     }
 

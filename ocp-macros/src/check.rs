@@ -74,6 +74,8 @@ pub struct Model {
 struct Decls {
     syms: Symbols,
     states: Vec<String>,
+    /// Each state's name as declared in `states { .. }`, for errors about that state.
+    state_idents: Vec<Ident>,
     inputs: Vec<String>,
     params: Vec<String>,
     stage_params: Vec<String>,
@@ -141,9 +143,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         what: what.to_string(),
     };
     let dynamics = match find("dynamics") {
-        Some(Section::Block(key, b)) => {
-            dynamics(&cx, &mut g, scope(Context::Stage, ""), key, b, &decls)
-        }
+        Some(Section::Block(_, b)) => dynamics(&cx, &mut g, scope(Context::Stage, ""), b, &decls),
         _ => None,
     };
     let zero = g.constant(0.0);
@@ -305,6 +305,7 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
     let mut d = Decls {
         syms: Symbols::new(),
         states: Vec::new(),
+        state_idents: Vec::new(),
         inputs: Vec::new(),
         params: Vec::new(),
         stage_params: Vec::new(),
@@ -369,7 +370,10 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
                         continue;
                     }
                     match kind.as_str() {
-                        "states" => d.states.push(text),
+                        "states" => {
+                            d.states.push(text);
+                            d.state_idents.push(name.clone());
+                        }
                         "inputs" => d.inputs.push(text),
                         "params" => {
                             d.param_decls.push((text.clone(), d.params.len()));
@@ -405,7 +409,6 @@ fn dynamics(
     cx: &Ctxt,
     g: &mut Graph,
     mut sc: Scope<'_>,
-    key: &Ident,
     b: &Block,
     decls: &Decls,
 ) -> Option<Vec<Id>> {
@@ -459,7 +462,10 @@ fn dynamics(
     }
     for (i, s) in decls.states.iter().enumerate() {
         if !assigned[i] {
-            cx.error(key, format!("missing dynamics for state `{s}`"));
+            cx.error(
+                &decls.state_idents[i],
+                format!("missing dynamics for state `{s}` (no `{s} = ..;` in `dynamics`)"),
+            );
             ok = false;
         }
     }

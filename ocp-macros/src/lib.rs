@@ -113,16 +113,16 @@
 //!
 //! Every problem is reported in one compile, each pointing at the offending tokens: unknown
 //! names, wrong dimensions or indices, duplicate declarations, sections or assignments,
-//! unsupported functions or operators, wrong argument counts, missing sections or dynamics,
-//! barriers that read inputs, do not depend on the state, or never reach the input through the
-//! dynamics, unknown barriers and wrong arities in safety lines, a terminal cost reading an
-//! input, a bad horizon, obstacle fields outside barriers, and relative degrees above the
-//! horizon. On error the struct is still emitted (with a stub impl) so that uses elsewhere do
-//! not produce follow-up errors.
+//! unsupported functions or operators, wrong argument counts, missing sections, missing
+//! dynamics (at the state's declaration in `states { .. }`), barriers that read inputs, do not
+//! depend on the state, or never reach the input through the dynamics, unknown barriers and
+//! wrong arities in safety lines, a terminal cost reading an input, a bad horizon, obstacle
+//! fields outside barriers, and relative degrees above the horizon. On error the struct is
+//! still emitted (with a stub impl) so that uses elsewhere do not produce follow-up errors.
 //!
-//! A cause is reported once per name, at its first occurrence, with the number of
-//! occurrences when there are several (`unknown name `spd` (4 occurrences, the first is
-//! shown)`), and a `let` whose value has errors adds none where it is used.
+//! A cause is reported once per name, at its first occurrence, with the number of occurrences
+//! when there are several (``unknown name `spd` (4 occurrences, the first is shown)``), and a
+//! `let` whose value has errors adds none where it is used.
 //!
 //! An unknown name, section keyword or barrier comes with a "did you mean" suggestion when a
 //! known one is within a small edit distance (one edit per three characters, fewer edits than

@@ -2,8 +2,8 @@
 
 use crate::check::BoundSpec;
 use crate::ctxt::Ctxt;
-use crate::lower::{number, Sym, Symbols};
-use crate::names::{constant, did_you_mean, CONSTANTS};
+use crate::lower::{number, Sym, Symbols, FUNCTIONS};
+use crate::names::{constant, did_you_mean, path_message, CONSTANTS};
 use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
 
 /// A constant or `scale * p[index]` (mirrors `ocp_runtime::Scalar`).
@@ -119,11 +119,18 @@ fn combine(op: &BinOp, l: Scalar, r: Scalar) -> Option<Scalar> {
 pub fn scalar(cx: &Ctxt, syms: &Symbols, e: &Expr) -> Option<Scalar> {
     let s = scalar_form(syms, e);
     if s.is_none() {
-        let mut names = Vec::new();
-        names_read(e, &mut names);
+        let mut paths = Vec::new();
+        paths_read(e, &mut paths);
         let mut reported = false;
-        for id in names {
-            reported |= report_non_parameter(cx, syms, id);
+        for path in paths {
+            reported |= match path.get_ident() {
+                Some(id) => report_non_parameter(cx, syms, id),
+                None => {
+                    let msg = path_message(path, FUNCTIONS);
+                    cx.error_once(msg.clone(), path, msg);
+                    true
+                }
+            };
         }
         if !reported {
             cx.error(e, SCALAR_FORMS);
@@ -132,23 +139,23 @@ pub fn scalar(cx: &Ctxt, syms: &Symbols, e: &Expr) -> Option<Scalar> {
     s
 }
 
-/// The bare names an expression reads, in source order (called functions are not names).
-fn names_read<'e>(e: &'e Expr, out: &mut Vec<&'e Ident>) {
+/// The names and paths an expression reads, in source order (called functions are not read).
+fn paths_read<'e>(e: &'e Expr, out: &mut Vec<&'e syn::Path>) {
     match e {
-        Expr::Path(p) => out.extend(p.path.get_ident()),
-        Expr::Paren(p) => names_read(&p.expr, out),
-        Expr::Group(g) => names_read(&g.expr, out),
-        Expr::Unary(u) => names_read(&u.expr, out),
-        Expr::Index(ix) => names_read(&ix.expr, out),
+        Expr::Path(p) => out.push(&p.path),
+        Expr::Paren(p) => paths_read(&p.expr, out),
+        Expr::Group(g) => paths_read(&g.expr, out),
+        Expr::Unary(u) => paths_read(&u.expr, out),
+        Expr::Index(ix) => paths_read(&ix.expr, out),
         Expr::Binary(b) => {
-            names_read(&b.left, out);
-            names_read(&b.right, out);
+            paths_read(&b.left, out);
+            paths_read(&b.right, out);
         }
         Expr::MethodCall(m) => {
-            names_read(&m.receiver, out);
-            m.args.iter().for_each(|a| names_read(a, out));
+            paths_read(&m.receiver, out);
+            m.args.iter().for_each(|a| paths_read(a, out));
         }
-        Expr::Call(c) => c.args.iter().for_each(|a| names_read(a, out)),
+        Expr::Call(c) => c.args.iter().for_each(|a| paths_read(a, out)),
         _ => {}
     }
 }

@@ -88,7 +88,8 @@
 //! `atan2(y, x)`). The exponent of `powi` is an integer literal. Non-smooth functions (`abs`,
 //! `min`, `max`, `signum`, `floor`, ...) are rejected. The names `PI`, `E` and `TAU` are
 //! reserved: declaring one, or binding one with `let`, is an error (so a constant never
-//! silently changes meaning).
+//! silently changes meaning). Paths (`std::f64::consts::PI`, `f64::sqrt`, `a::b`) are not
+//! supported; the error names the built-in constant or function to write instead.
 //!
 //! # Derivative conventions
 //!

@@ -5,7 +5,7 @@
 
 use crate::ctxt::Ctxt;
 use crate::ir::{Graph, Id, Op1, Op2, Var};
-use crate::names::{constant, did_you_mean, CONSTANTS};
+use crate::names::{constant, did_you_mean, path_message, CONSTANTS};
 use std::collections::HashMap;
 use syn::{BinOp, Expr, Lit, UnOp};
 
@@ -53,7 +53,10 @@ pub struct Scope<'a> {
 
 /// Largest `powi` exponent magnitude (keeps derivative exponents far from overflow).
 const MAX_POWI: i32 = 1 << 16;
-const SUPPORTED: &str = "sqrt, exp, ln, sin, cos, tan, tanh, atan2, hypot, powi, powf";
+/// The supported functions, callable as methods or free functions.
+pub const FUNCTIONS: &[&str] = &[
+    "sqrt", "exp", "ln", "sin", "cos", "tan", "tanh", "atan2", "hypot", "powi", "powf",
+];
 const NON_SMOOTH: &[&str] = &[
     "abs",
     "min",
@@ -109,14 +112,14 @@ impl Scope<'_> {
             Expr::Group(p) => self.lower(cx, g, &p.expr),
             Expr::Path(p) => match p.path.get_ident() {
                 Some(id) => self.name(cx, g, id, None, e),
-                None => cx.none(e, "expected a name"),
+                None => cx.none_once(e, path_message(&p.path, FUNCTIONS)),
             },
             Expr::Index(ix) => {
                 let Expr::Path(p) = &*ix.expr else {
                     return cx.none(&ix.expr, "only declared vectors can be indexed");
                 };
                 let Some(id) = p.path.get_ident() else {
-                    return cx.none(&ix.expr, "expected a name");
+                    return cx.none_once(&ix.expr, path_message(&p.path, FUNCTIONS));
                 };
                 let k = match &*ix.index {
                     Expr::Lit(syn::ExprLit {
@@ -161,7 +164,10 @@ impl Scope<'_> {
             }
             Expr::Call(c) => {
                 let name = match &*c.func {
-                    Expr::Path(p) => p.path.get_ident(),
+                    Expr::Path(p) => match p.path.get_ident() {
+                        Some(name) => Some(name),
+                        None => return cx.none_once(&c.func, path_message(&p.path, FUNCTIONS)),
+                    },
                     _ => None,
                 };
                 let Some(name) = name else {
@@ -257,14 +263,18 @@ impl Scope<'_> {
                     name,
                     format!(
                         "`{f}` is non-smooth and not supported: every function of a spec must \
-                         be twice differentiable (supported: {SUPPORTED})"
+                         be twice differentiable (supported: {})",
+                        FUNCTIONS.join(", ")
                     ),
                 )
             }
             _ => {
                 return cx.none(
                     name,
-                    format!("unsupported function `{f}`; supported: {SUPPORTED}"),
+                    format!(
+                        "unsupported function `{f}`; supported: {}",
+                        FUNCTIONS.join(", ")
+                    ),
                 )
             }
         };

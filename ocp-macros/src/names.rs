@@ -1,5 +1,5 @@
-//! Name helpers shared by parsing and checking: the built-in constants and "did you mean"
-//! suggestions by edit distance.
+//! Name helpers shared by parsing and checking: the built-in constants, "did you mean"
+//! suggestions by edit distance, and the message for `a::b` paths (which a spec cannot use).
 
 /// The built-in constants, readable in every expression and bound side.
 pub const CONSTANTS: &[(&str, f64)] = &[
@@ -73,6 +73,37 @@ where
     }
 }
 
+/// The message for a path such as `std::f64::consts::PI` used where a name is expected. A
+/// path ending in a built-in constant suggests that constant, another path through `consts`
+/// lists the built-in constants, and one ending in a supported function (`f64::sqrt`)
+/// suggests calling it directly.
+pub fn path_message(path: &syn::Path, functions: &[&str]) -> String {
+    let segments: Vec<String> = path.segments.iter().map(|s| s.ident.to_string()).collect();
+    let text = segments.join("::");
+    let last = segments.last().map(String::as_str).unwrap_or_default();
+    if constant(last).is_some() {
+        return format!(
+            "paths are not supported in a spec: write the built-in constant `{last}` instead of \
+             `{text}`"
+        );
+    }
+    if segments.iter().any(|s| s == "consts") {
+        let builtins: Vec<&str> = CONSTANTS.iter().map(|c| c.0).collect();
+        return format!(
+            "paths such as `{text}` are not supported in a spec; the built-in constants are {} \
+             (write others as expressions, such as `PI / 2.0` or `2.0.sqrt()`)",
+            builtins.join(", ")
+        );
+    }
+    if functions.contains(&last) {
+        return format!(
+            "paths are not supported in a spec: call `{last}(..)` or the method `.{last}()` \
+             instead of `{text}`"
+        );
+    }
+    format!("paths such as `{text}` are not supported in a spec; use a declared name")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,9 +138,14 @@ mod tests {
     }
 
     #[test]
-    fn constants() {
+    fn constants_and_paths() {
         assert_eq!(constant("PI"), Some(std::f64::consts::PI));
         assert_eq!(constant("TAU"), Some(std::f64::consts::TAU));
         assert_eq!(constant("pi"), None);
+        let msg = |p: syn::Path| path_message(&p, &["sqrt"]);
+        assert!(msg(syn::parse_quote!(std::f64::consts::E)).contains("constant `E` instead"));
+        assert!(msg(syn::parse_quote!(f64::consts::SQRT_2)).contains("are PI, E, TAU"));
+        assert!(msg(syn::parse_quote!(f64::sqrt)).contains("call `sqrt(..)`"));
+        assert!(msg(syn::parse_quote!(a::b)).contains("`a::b` are not supported"));
     }
 }

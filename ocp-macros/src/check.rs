@@ -3,25 +3,16 @@
 //! All problems are gathered in one [`Ctxt`] pass. Declarations come first (so names used
 //! before their section still resolve), then every block is lowered and checked.
 
+use crate::checked::{BoundSpec, SafetySpec};
 use crate::ctxt::Ctxt;
 use crate::degree::{relative_degree, DynamicsSparsity};
 use crate::diff::Diff;
 use crate::ir::{Graph, Id, Var};
-use crate::items::{bound, safety, SafetySpec, Scalar};
+use crate::items::{bound, safety};
 use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
 use crate::names::{constant, did_you_mean};
 use crate::parse::{Block, Decl, Header, Section, Spec, Stmt};
 use syn::{BinOp, Expr, Ident};
-
-/// A box bound on one state or input component.
-pub struct BoundSpec {
-    /// Component index.
-    pub index: usize,
-    /// Lower side.
-    pub lower: Option<Scalar>,
-    /// Upper side.
-    pub upper: Option<Scalar>,
-}
 
 /// A validated spec, lowered into one DAG.
 pub struct Model {

@@ -1,10 +1,10 @@
 //! Code generation: the struct, its `OcpModel` impl with static layout and patterns, and
 //! straight-line evaluation code (`let tN = ...;` for exactly the nodes an output needs).
 
-use crate::check::{BoundSpec, Model};
+use crate::check::Model;
+use crate::checked::{BoundSpec, SafetyKind, Scalar};
 use crate::diff::Sparse;
 use crate::ir::{Graph, Id, Node, Op1, Op2, Var};
-use crate::items::{SafetyKind, Scalar};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 

@@ -1,41 +1,10 @@
 //! Checks of the non-expression items: scalars in bounds and safety lines, bounds, safety lines.
 
-use crate::check::BoundSpec;
+use crate::checked::{BoundSpec, SafetyKind, SafetySpec, Scalar};
 use crate::ctxt::Ctxt;
 use crate::lower::{number, Sym, Symbols, FUNCTIONS};
 use crate::names::{constant, did_you_mean, path_message, CONSTANTS};
 use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
-
-/// A constant or `scale * p[index]` (mirrors `ocp_runtime::Scalar`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Scalar {
-    /// A literal.
-    Const(f64),
-    /// `scale * p[index]`.
-    Param(usize, f64),
-}
-
-/// Safety constraint kinds (mirrors `ocp_runtime::SafetyKind`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum SafetyKind {
-    /// `h >= 0`.
-    Distance,
-    /// Hard discrete CBF.
-    Dcbf(Scalar),
-    /// Soft discrete CBF: rate, penalty, `true` for the squared l2 norm.
-    SoftDcbf(Scalar, Scalar, bool),
-    /// Generalised CBF: rate and degree.
-    Gcbf(Scalar, usize),
-}
-
-/// One checked safety line.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SafetySpec {
-    /// Barrier index.
-    pub barrier: usize,
-    /// Constraint kind.
-    pub kind: SafetyKind,
-}
 
 const SCALAR_FORMS: &str = "expected a constant, or a scalar parameter scaled by a constant \
      (such as `1.5`, `-PI`, `a_max`, `-a_max`, `0.5 * a_max`, `a_max * 0.5`, `a_max / 2.0`)";

@@ -143,6 +143,7 @@
 use proc_macro::TokenStream;
 
 mod check;
+mod checked;
 mod ctxt;
 mod degree;
 mod diff;

@@ -9,9 +9,11 @@ use crate::degree::{relative_degree, DynamicsSparsity};
 use crate::diff::Diff;
 use crate::ir::{Graph, Id, Var};
 use crate::items::{bound, safety};
+use crate::keyword::Keyword;
 use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
 use crate::names::{constant, did_you_mean};
 use crate::parse::{Block, Decl, Header, Section, Spec, Stmt};
+use quote::ToTokens;
 use syn::{BinOp, Expr, Ident};
 
 /// A validated spec, lowered into one DAG.
@@ -76,45 +78,30 @@ struct Decls {
     obstacle_fields: Vec<String>,
 }
 
-const REQUIRED: &[&str] = &["horizon", "states", "inputs", "dynamics", "stage_cost"];
-
 /// Checks and lowers a spec. On error the header comes back for the fallback output.
 pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
     let cx = Ctxt::default();
     let Spec { header, sections } = spec;
     // Section bookkeeping: duplicates and missing required sections.
-    let mut seen: Vec<&Ident> = Vec::new();
-    for s in &sections {
-        let key = match s {
-            Section::Horizon(k, _)
-            | Section::Names(k, _)
-            | Section::Obstacles(k, ..)
-            | Section::Block(k, _)
-            | Section::Bounds(k, _) => k,
-            Section::Barrier(..) | Section::Safety(..) => continue,
-        };
-        if seen.contains(&key) {
+    let mut seen: Vec<Keyword> = Vec::new();
+    for key in sections.iter().filter_map(Section::unique_key) {
+        if seen.contains(&key.kind) {
             cx.error(key, format!("duplicate section `{key}`"));
         } else {
-            seen.push(key);
+            seen.push(key.kind);
         }
     }
-    for r in REQUIRED {
-        if !seen.iter().any(|k| *k == r) {
+    for r in Keyword::REQUIRED {
+        if !seen.contains(&r) {
             cx.error(&header.name, format!("missing required section `{r}`"));
         }
     }
-    let find = |name: &str| {
-        sections.iter().find(|s| match s {
-            Section::Horizon(k, _)
-            | Section::Names(k, _)
-            | Section::Obstacles(k, ..)
-            | Section::Block(k, _)
-            | Section::Bounds(k, _) => k == name,
-            _ => false,
-        })
+    let find = |kind: Keyword| {
+        sections
+            .iter()
+            .find(|s| s.unique_key().is_some_and(|k| k.kind == kind))
     };
-    let horizon = match find("horizon") {
+    let horizon = match find(Keyword::Horizon) {
         Some(Section::Horizon(_, e)) => match int_literal(e) {
             Some(n) if n >= 1 => n as usize,
             _ => {
@@ -133,19 +120,19 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         context,
         what: what.to_string(),
     };
-    let dynamics = match find("dynamics") {
+    let dynamics = match find(Keyword::Dynamics) {
         Some(Section::Block(_, b)) => dynamics(&cx, &mut g, scope(Context::Stage, ""), b, &decls),
         _ => None,
     };
     let zero = g.constant(0.0);
-    let stage_cost = match find("stage_cost") {
+    let stage_cost = match find(Keyword::StageCost) {
         Some(Section::Block(key, b)) => {
             cost(&cx, &mut g, scope(Context::Stage, "stage cost"), key, b)
         }
         _ => None,
     }
     .unwrap_or(zero);
-    let terminal_cost = match find("terminal_cost") {
+    let terminal_cost = match find(Keyword::TerminalCost) {
         Some(Section::Block(key, b)) => cost(
             &cx,
             &mut g,
@@ -157,7 +144,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
     }
     .unwrap_or(zero);
     let (mut path, mut state_path) = (Vec::new(), Vec::new());
-    if let Some(Section::Block(_, b)) = find("path") {
+    if let Some(Section::Block(_, b)) = find(Keyword::Path) {
         let mut sc = scope(Context::Stage, "path");
         for row in path_rows(&cx, &mut g, &mut sc, b) {
             if diff.leaves(&g, row).iter().any(|v| matches!(v, Var::U(_))) {
@@ -190,7 +177,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         barriers.push((name.to_string(), h));
     }
     let (mut input_bounds, mut state_bounds) = (Vec::new(), Vec::new());
-    if let Some(Section::Bounds(_, items)) = find("bounds") {
+    if let Some(Section::Bounds(_, items)) = find(Keyword::Bounds) {
         let mut done: Vec<String> = Vec::new();
         for (name, e) in items {
             let Some((is_input, b)) = bound(&cx, &decls.syms, name, e) else {
@@ -328,12 +315,15 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
     for s in sections {
         match s {
             Section::Names(key, list) => {
-                let kind = key.to_string();
+                let kind = key.kind;
                 for Decl { name, len } in list {
                     let n = match len {
                         None => None,
                         Some(l) => match l.base10_parse::<usize>() {
-                            Ok(n) if n >= 1 && (kind == "params" || kind == "stage_params") => {
+                            Ok(n)
+                                if n >= 1
+                                    && matches!(kind, Keyword::Params | Keyword::StageParams) =>
+                            {
                                 Some(n)
                             }
                             Ok(n) if n >= 1 => {
@@ -351,22 +341,22 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
                         Some(n) => (0..n).map(|i| format!("{base}[{i}]")).collect(),
                     };
                     let text = name.to_string();
-                    let sym = match kind.as_str() {
-                        "states" => Sym::State(d.states.len()),
-                        "inputs" => Sym::Input(d.inputs.len()),
-                        "params" => Sym::Param(d.params.len(), n),
+                    let sym = match kind {
+                        Keyword::States => Sym::State(d.states.len()),
+                        Keyword::Inputs => Sym::Input(d.inputs.len()),
+                        Keyword::Params => Sym::Param(d.params.len(), n),
                         _ => Sym::StageParam(d.stage_params.len(), n),
                     };
                     if !declare(&mut d, name, sym) {
                         continue;
                     }
-                    match kind.as_str() {
-                        "states" => {
+                    match kind {
+                        Keyword::States => {
                             d.states.push(text);
                             d.state_idents.push(name.clone());
                         }
-                        "inputs" => d.inputs.push(text),
-                        "params" => {
+                        Keyword::Inputs => d.inputs.push(text),
+                        Keyword::Params => {
                             d.param_decls.push((text.clone(), d.params.len()));
                             d.params.extend(flat(&text));
                         }
@@ -469,7 +459,7 @@ fn dynamics(
 }
 
 /// A block of `let`s ending in one expression (costs and barriers).
-fn cost(cx: &Ctxt, g: &mut Graph, mut sc: Scope<'_>, key: &Ident, b: &Block) -> Option<Id> {
+fn cost(cx: &Ctxt, g: &mut Graph, mut sc: Scope<'_>, key: &impl ToTokens, b: &Block) -> Option<Id> {
     for st in &b.stmts {
         match st {
             Stmt::Let(name, e) => {

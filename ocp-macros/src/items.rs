@@ -2,6 +2,7 @@
 
 use crate::checked::{BoundSpec, SafetyKind, SafetySpec, Scalar};
 use crate::ctxt::Ctxt;
+use crate::keyword::{Key, Keyword};
 use crate::lower::{number, Sym, Symbols, FUNCTIONS};
 use crate::names::{constant, did_you_mean, path_message, CONSTANTS};
 use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
@@ -215,16 +216,16 @@ pub fn bound(cx: &Ctxt, syms: &Symbols, name: &Ident, e: &Expr) -> Option<(bool,
 pub fn safety(
     cx: &Ctxt,
     syms: &Symbols,
-    (key, args, parens): (&Ident, &[Expr], proc_macro2::Span),
+    (key, args, parens): (&Key, &[Expr], proc_macro2::Span),
     barriers: &[&str],
     degrees: &[usize],
     horizon: usize,
 ) -> Option<SafetySpec> {
-    let kind = key.to_string();
-    let (positional, named, usage) = match kind.as_str() {
-        "distance" => (1, None, "distance(barrier)"),
-        "dcbf" => (2, None, "dcbf(barrier, gamma)"),
-        "soft_dcbf" => (
+    let kind = key.kind;
+    let (positional, named, usage) = match kind {
+        Keyword::Distance => (1, None, "distance(barrier)"),
+        Keyword::Dcbf => (2, None, "dcbf(barrier, gamma)"),
+        Keyword::SoftDcbf => (
             3,
             Some("norm"),
             "soft_dcbf(barrier, gamma, alpha[, norm = l1 | l2sq])",
@@ -295,7 +296,7 @@ pub fn safety(
             },
         }
     }
-    if kind == "gcbf" && degree > horizon {
+    if kind == Keyword::Gcbf && degree > horizon {
         cx.error(
             whole,
             format!("relative degree {degree} exceeds the horizon {horizon}"),
@@ -303,10 +304,10 @@ pub fn safety(
         return None;
     }
     let r: Vec<Scalar> = rates.into_iter().collect::<Option<_>>()?;
-    let kind = match kind.as_str() {
-        "distance" => SafetyKind::Distance,
-        "dcbf" => SafetyKind::Dcbf(r[0]),
-        "soft_dcbf" => SafetyKind::SoftDcbf(r[0], r[1], l2),
+    let kind = match kind {
+        Keyword::Distance => SafetyKind::Distance,
+        Keyword::Dcbf => SafetyKind::Dcbf(r[0]),
+        Keyword::SoftDcbf => SafetyKind::SoftDcbf(r[0], r[1], l2),
         _ => SafetyKind::Gcbf(r[0], degree),
     };
     Some(SafetySpec { barrier, kind })

@@ -150,6 +150,7 @@ mod diff;
 mod emit;
 mod ir;
 mod items;
+mod keyword;
 mod lower;
 mod names;
 mod parse;

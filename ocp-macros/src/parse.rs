@@ -1,6 +1,7 @@
 //! Syntax tree of an `ocp!` spec. Parsing only checks the shape of the input; meaning (names,
 //! arities, required sections, ...) is checked by `check`, which reports every problem at once.
 
+use crate::keyword::{Key, Keyword};
 use crate::names::closest;
 use proc_macro2::TokenStream;
 use syn::parse::{Parse, ParseStream};
@@ -52,19 +53,34 @@ pub struct Block {
 /// One top-level section. Every variant keeps its keyword for spans.
 pub enum Section {
     /// `horizon = 10;`
-    Horizon(Ident, Expr),
+    Horizon(Key, Expr),
     /// `states { .. }`, `inputs { .. }`, `params { .. }`, `stage_params { .. }`.
-    Names(Ident, Vec<Decl>),
+    Names(Key, Vec<Decl>),
     /// `obstacles[M] { fields }`.
-    Obstacles(Ident, Expr, Vec<Ident>),
+    Obstacles(Key, Expr, Vec<Ident>),
     /// `dynamics { .. }`, `stage_cost { .. }`, `terminal_cost { .. }`, `path { .. }`.
-    Block(Ident, Block),
+    Block(Key, Block),
     /// `bounds { name: range, .. }`.
-    Bounds(Ident, Vec<(Ident, Expr)>),
+    Bounds(Key, Vec<(Ident, Expr)>),
     /// `barrier name { .. }` (the name is kept).
     Barrier(Ident, Block),
     /// `distance(..);`, `dcbf(..);`, `soft_dcbf(..);`, `gcbf(..);` with the span of the parens.
-    Safety(Ident, Vec<Expr>, proc_macro2::Span),
+    Safety(Key, Vec<Expr>, proc_macro2::Span),
+}
+
+impl Section {
+    /// The keyword of a section that may appear at most once (all but barriers and safety
+    /// lines).
+    pub fn unique_key(&self) -> Option<&Key> {
+        match self {
+            Section::Horizon(k, _)
+            | Section::Names(k, _)
+            | Section::Obstacles(k, ..)
+            | Section::Block(k, _)
+            | Section::Bounds(k, _) => Some(k),
+            Section::Barrier(..) | Section::Safety(..) => None,
+        }
+    }
 }
 
 impl Parse for Header {
@@ -126,55 +142,42 @@ fn braced_block(input: ParseStream) -> syn::Result<Block> {
     content.parse()
 }
 
-const SECTIONS: &[&str] = &[
-    "horizon",
-    "states",
-    "inputs",
-    "params",
-    "stage_params",
-    "obstacles",
-    "dynamics",
-    "stage_cost",
-    "terminal_cost",
-    "bounds",
-    "path",
-    "barrier",
-    "distance",
-    "dcbf",
-    "soft_dcbf",
-    "gcbf",
-];
-
 /// The error for an unknown section keyword: the closest keyword when one is close, the whole
 /// list otherwise.
-fn unknown_section(key: &Ident, text: &str) -> syn::Error {
-    let msg = match closest(text, SECTIONS.iter().copied()) {
+fn unknown_section(ident: &Ident) -> syn::Error {
+    let text = ident.to_string();
+    let names = Keyword::ALL.map(Keyword::name);
+    let msg = match closest(&text, names) {
         Some(c) => format!("unknown section `{text}`; did you mean `{c}`?"),
         None => format!(
             "unknown section `{text}`; expected one of: {}",
-            SECTIONS.join(", ")
+            names.join(", ")
         ),
     };
-    syn::Error::new(key.span(), msg)
+    syn::Error::new(ident.span(), msg)
 }
 
 impl Parse for Section {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        let key: Ident = input.parse()?;
-        let section = match key.to_string().as_str() {
-            "horizon" => {
+        let ident: Ident = input.parse()?;
+        let Some(kind) = Keyword::from_ident(&ident) else {
+            return Err(unknown_section(&ident));
+        };
+        let key = Key { kind, ident };
+        let section = match kind {
+            Keyword::Horizon => {
                 input.parse::<Token![=]>()?;
                 let e: Expr = input.parse()?;
                 input.parse::<Token![;]>()?;
                 Section::Horizon(key, e)
             }
-            "states" | "inputs" | "params" | "stage_params" => {
+            Keyword::States | Keyword::Inputs | Keyword::Params | Keyword::StageParams => {
                 let content;
                 braced!(content in input);
                 let list = Punctuated::<Decl, Token![,]>::parse_terminated(&content)?;
                 Section::Names(key, list.into_iter().collect())
             }
-            "obstacles" => {
+            Keyword::Obstacles => {
                 let count;
                 bracketed!(count in input);
                 let count: Expr = count.parse()?;
@@ -183,27 +186,26 @@ impl Parse for Section {
                 let list = Punctuated::<Ident, Token![,]>::parse_terminated(&content)?;
                 Section::Obstacles(key, count, list.into_iter().collect())
             }
-            "dynamics" | "stage_cost" | "terminal_cost" | "path" => {
+            Keyword::Dynamics | Keyword::StageCost | Keyword::TerminalCost | Keyword::Path => {
                 Section::Block(key, braced_block(input)?)
             }
-            "bounds" => {
+            Keyword::Bounds => {
                 let content;
                 braced!(content in input);
                 let list = Punctuated::<BoundItem, Token![,]>::parse_terminated(&content)?;
                 Section::Bounds(key, list.into_iter().map(|b| (b.0, b.1)).collect())
             }
-            "barrier" => {
+            Keyword::Barrier => {
                 let name: Ident = input.parse()?;
                 Section::Barrier(name, braced_block(input)?)
             }
-            "distance" | "dcbf" | "soft_dcbf" | "gcbf" => {
+            Keyword::Distance | Keyword::Dcbf | Keyword::SoftDcbf | Keyword::Gcbf => {
                 let content;
                 let paren = parenthesized!(content in input);
                 let args = Punctuated::<Expr, Token![,]>::parse_terminated(&content)?;
                 input.parse::<Token![;]>()?;
                 Section::Safety(key, args.into_iter().collect(), paren.span.join())
             }
-            other => return Err(unknown_section(&key, other)),
         };
         Ok(section)
     }

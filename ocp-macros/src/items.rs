@@ -1,43 +1,14 @@
 //! Checks of the non-expression items: scalars in bounds and safety lines, bounds, safety lines.
 
-use crate::check::BoundSpec;
+use crate::checked::{BoundSpec, SafetyKind, SafetySpec, Scalar};
 use crate::ctxt::Ctxt;
-use crate::lower::{number, Sym, Symbols};
+use crate::keyword::{Key, Keyword};
+use crate::lower::{number, Sym, Symbols, FUNCTIONS};
+use crate::names::{constant, did_you_mean, path_message, CONSTANTS};
 use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
 
-/// A constant or `scale * p[index]` (mirrors `ocp_runtime::Scalar`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Scalar {
-    /// A literal.
-    Const(f64),
-    /// `scale * p[index]`.
-    Param(usize, f64),
-}
-
-/// Safety constraint kinds (mirrors `ocp_runtime::SafetyKind`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum SafetyKind {
-    /// `h >= 0`.
-    Distance,
-    /// Hard discrete CBF.
-    Dcbf(Scalar),
-    /// Soft discrete CBF: rate, penalty, `true` for the squared l2 norm.
-    SoftDcbf(Scalar, Scalar, bool),
-    /// Generalised CBF: rate and degree.
-    Gcbf(Scalar, usize),
-}
-
-/// One checked safety line.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SafetySpec {
-    /// Barrier index.
-    pub barrier: usize,
-    /// Constraint kind.
-    pub kind: SafetyKind,
-}
-
-const SCALAR_FORMS: &str =
-    "expected a number literal, a scalar parameter, `-parameter` or `literal * parameter`";
+const SCALAR_FORMS: &str = "expected a constant, or a scalar parameter scaled by a constant \
+     (such as `1.5`, `-PI`, `a_max`, `-a_max`, `0.5 * a_max`, `a_max * 0.5`, `a_max / 2.0`)";
 
 fn param_index(syms: &Symbols, e: &Expr) -> Option<usize> {
     match e {
@@ -65,31 +36,134 @@ fn param_index(syms: &Symbols, e: &Expr) -> Option<usize> {
     }
 }
 
+fn ident_text(path: &syn::Path) -> Option<String> {
+    path.get_ident().map(|i| i.to_string())
+}
+
+/// The value of a bound side or rate: constant arithmetic (`+ - * /` on literals and built-in
+/// constants) and one parameter scaled by a constant, in either order.
 fn scalar_form(syms: &Symbols, e: &Expr) -> Option<Scalar> {
     match e {
         Expr::Lit(l) => number(&l.lit).filter(|v| v.is_finite()).map(Scalar::Const),
         Expr::Paren(p) => scalar_form(syms, &p.expr),
+        Expr::Group(g) => scalar_form(syms, &g.expr),
+        Expr::Path(p) if !syms.contains_key(&ident_text(&p.path)?) => {
+            constant(&ident_text(&p.path)?).map(Scalar::Const)
+        }
         Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => match scalar_form(syms, &u.expr)? {
             Scalar::Const(v) => Some(Scalar::Const(-v)),
             Scalar::Param(i, s) => Some(Scalar::Param(i, -s)),
         },
-        Expr::Binary(b) if matches!(b.op, BinOp::Mul(_)) => {
-            let Scalar::Const(c) = scalar_form(syms, &b.left)? else {
-                return None;
-            };
-            param_index(syms, &b.right).map(|i| Scalar::Param(i, c))
-        }
+        Expr::Binary(b) => combine(
+            &b.op,
+            scalar_form(syms, &b.left)?,
+            scalar_form(syms, &b.right)?,
+        ),
         _ => param_index(syms, e).map(|i| Scalar::Param(i, 1.0)),
     }
 }
 
-/// A bound or rate value.
+/// `l op r` when the result is still a constant or a scaled parameter, with a finite value
+/// (a division by zero has none).
+fn combine(op: &BinOp, l: Scalar, r: Scalar) -> Option<Scalar> {
+    use Scalar::{Const, Param};
+    let s = match (op, l, r) {
+        (BinOp::Add(_), Const(a), Const(b)) => Const(a + b),
+        (BinOp::Sub(_), Const(a), Const(b)) => Const(a - b),
+        (BinOp::Mul(_), Const(a), Const(b)) => Const(a * b),
+        (BinOp::Mul(_), Const(c), Param(i, s)) | (BinOp::Mul(_), Param(i, s), Const(c)) => {
+            Param(i, c * s)
+        }
+        (BinOp::Div(_), Const(a), Const(b)) if b != 0.0 => Const(a / b),
+        (BinOp::Div(_), Param(i, s), Const(c)) if c != 0.0 => Param(i, s / c),
+        _ => return None,
+    };
+    let value = match s {
+        Const(v) | Param(_, v) => v,
+    };
+    value.is_finite().then_some(s)
+}
+
+/// A bound or rate value. When `e` has none of the accepted forms, the names it reads that are
+/// unknown (with a suggestion) or not parameters are reported; otherwise the accepted forms.
 pub fn scalar(cx: &Ctxt, syms: &Symbols, e: &Expr) -> Option<Scalar> {
     let s = scalar_form(syms, e);
     if s.is_none() {
-        cx.error(e, SCALAR_FORMS);
+        let mut paths = Vec::new();
+        paths_read(e, &mut paths);
+        let mut reported = false;
+        for path in paths {
+            reported |= match path.get_ident() {
+                Some(id) => report_non_parameter(cx, syms, id),
+                None => {
+                    let msg = path_message(path, FUNCTIONS);
+                    cx.error_once(msg.clone(), path, msg);
+                    true
+                }
+            };
+        }
+        if !reported {
+            cx.error(e, SCALAR_FORMS);
+        }
     }
     s
+}
+
+/// The names and paths an expression reads, in source order (called functions are not read).
+fn paths_read<'e>(e: &'e Expr, out: &mut Vec<&'e syn::Path>) {
+    match e {
+        Expr::Path(p) => out.push(&p.path),
+        Expr::Paren(p) => paths_read(&p.expr, out),
+        Expr::Group(g) => paths_read(&g.expr, out),
+        Expr::Unary(u) => paths_read(&u.expr, out),
+        Expr::Index(ix) => paths_read(&ix.expr, out),
+        Expr::Binary(b) => {
+            paths_read(&b.left, out);
+            paths_read(&b.right, out);
+        }
+        Expr::MethodCall(m) => {
+            paths_read(&m.receiver, out);
+            m.args.iter().for_each(|a| paths_read(a, out));
+        }
+        Expr::Call(c) => c.args.iter().for_each(|a| paths_read(a, out)),
+        _ => {}
+    }
+}
+
+/// Reports `id` if it cannot appear in a bound side or rate: it is unknown (with the closest
+/// parameter or constant as a suggestion) or declared as something other than a parameter.
+/// Returns whether it reported.
+fn report_non_parameter(cx: &Ctxt, syms: &Symbols, id: &Ident) -> bool {
+    let text = id.to_string();
+    let kind = match syms.get(&text) {
+        None if constant(&text).is_some() => return false,
+        None => {
+            let params = syms
+                .iter()
+                .filter(|(_, s)| matches!(s, Sym::Param(..)))
+                .map(|(n, _)| n.as_str());
+            let hint = did_you_mean(&text, params.chain(CONSTANTS.iter().map(|c| c.0)));
+            cx.unknown_name(id, &hint);
+            return true;
+        }
+        Some(Sym::Param(..)) => return false,
+        Some(Sym::State(_)) => "a state",
+        Some(Sym::Input(_)) => "an input",
+        Some(Sym::StageParam(..)) => "a stage parameter",
+        Some(Sym::Obstacle(_)) => "an obstacle field",
+    };
+    let msg = format!(
+        "`{text}` is {kind}; a bound side or rate may read only global parameters and constants"
+    );
+    cx.error_once(msg.clone(), id, msg);
+    true
+}
+
+/// The declared names a bound may target: states and inputs.
+fn bounded_names(syms: &Symbols) -> impl Iterator<Item = &str> {
+    syms.iter()
+        .filter(|(_, s)| matches!(s, Sym::State(_) | Sym::Input(_)))
+        .map(|(n, _)| n.as_str())
 }
 
 /// One `name: lo..=hi` item; `true` for an input bound.
@@ -105,7 +179,8 @@ pub fn bound(cx: &Ctxt, syms: &Symbols, name: &Ident, e: &Expr) -> Option<(bool,
             None
         }
         None => {
-            cx.error(name, format!("unknown name `{name}`"));
+            let hint = did_you_mean(&name.to_string(), bounded_names(syms));
+            cx.unknown_name(name, &hint);
             None
         }
     };
@@ -141,16 +216,16 @@ pub fn bound(cx: &Ctxt, syms: &Symbols, name: &Ident, e: &Expr) -> Option<(bool,
 pub fn safety(
     cx: &Ctxt,
     syms: &Symbols,
-    (key, args, parens): (&Ident, &[Expr], proc_macro2::Span),
+    (key, args, parens): (&Key, &[Expr], proc_macro2::Span),
     barriers: &[&str],
     degrees: &[usize],
     horizon: usize,
 ) -> Option<SafetySpec> {
-    let kind = key.to_string();
-    let (positional, named, usage) = match kind.as_str() {
-        "distance" => (1, None, "distance(barrier)"),
-        "dcbf" => (2, None, "dcbf(barrier, gamma)"),
-        "soft_dcbf" => (
+    let kind = key.kind;
+    let (positional, named, usage) = match kind {
+        Keyword::Distance => (1, None, "distance(barrier)"),
+        Keyword::Dcbf => (2, None, "dcbf(barrier, gamma)"),
+        Keyword::SoftDcbf => (
             3,
             Some("norm"),
             "soft_dcbf(barrier, gamma, alpha[, norm = l1 | l2sq])",
@@ -191,7 +266,9 @@ pub fn safety(
     };
     let Some(barrier) = barrier else {
         let e = pos[0];
-        cx.error(e, format!("unknown barrier `{}`", quote::quote!(#e)));
+        let text = quote::quote!(#e).to_string();
+        let hint = did_you_mean(&text, barriers.iter().copied());
+        cx.error(e, format!("unknown barrier `{text}`{hint}"));
         return None;
     };
     let rates: Vec<Option<Scalar>> = pos[1..].iter().map(|e| scalar(cx, syms, e)).collect();
@@ -219,7 +296,7 @@ pub fn safety(
             },
         }
     }
-    if kind == "gcbf" && degree > horizon {
+    if kind == Keyword::Gcbf && degree > horizon {
         cx.error(
             whole,
             format!("relative degree {degree} exceeds the horizon {horizon}"),
@@ -227,10 +304,10 @@ pub fn safety(
         return None;
     }
     let r: Vec<Scalar> = rates.into_iter().collect::<Option<_>>()?;
-    let kind = match kind.as_str() {
-        "distance" => SafetyKind::Distance,
-        "dcbf" => SafetyKind::Dcbf(r[0]),
-        "soft_dcbf" => SafetyKind::SoftDcbf(r[0], r[1], l2),
+    let kind = match kind {
+        Keyword::Distance => SafetyKind::Distance,
+        Keyword::Dcbf => SafetyKind::Dcbf(r[0]),
+        Keyword::SoftDcbf => SafetyKind::SoftDcbf(r[0], r[1], l2),
         _ => SafetyKind::Gcbf(r[0], degree),
     };
     Some(SafetySpec { barrier, kind })

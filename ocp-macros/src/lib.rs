@@ -67,22 +67,29 @@
 //!   by one expression without `;`. The terminal cost must not read inputs; a barrier must not
 //!   read inputs and must depend on a state; obstacle fields are read only in barriers.
 //! - `bounds { name: lo..=hi, .. }`: states or inputs, each side optional (`lo..`, `..=hi`).
-//!   A side is a number literal, a scalar parameter `p`, `-p`, or `literal * p`.
+//!   A side is a constant (number literals and built-in constants combined with `+ - * /` and
+//!   unary `-`) or one scalar parameter scaled by a constant on either side: `p`, `-p`,
+//!   `0.5 * p`, `p * 0.5`, `p / 2.0`, `-(p / 4.0)`. A side with a non-finite value (such as a
+//!   division by zero) is an error.
 //! - `path { a >= b; c <= d; }`: rows, with `let` bindings allowed between them. The value of a
 //!   row is `a - b` for `a >= b` and `b - a` for `a <= b`, constrained `>= 0`. Rows whose value
 //!   depends on an input become `StageFn::Path` (imposed at `k = 0..N-1`); the others become
 //!   `StageFn::StatePath` (imposed at `k = 1..N`), both in source order.
 //! - Safety lines: `distance(h);`, `dcbf(h, gamma);`, `soft_dcbf(h, gamma, alpha);` with an
 //!   optional `norm = l1` (the default) or `norm = l2sq`, and `gcbf(h, eta);` with an optional
-//!   `degree = d` overriding the computed relative degree. Rates and penalties are parameters
-//!   or number literals.
+//!   `degree = d` overriding the computed relative degree. Rates and penalties take the forms
+//!   of a bound side (`gamma`, `0.1`, `gamma / 2.0`, ...).
 //!
-//! Expressions use `+ - * /`, unary `-`, parentheses, number literals, declared names, `let`
+//! Expressions use `+ - * /`, unary `-`, parentheses, number literals, the built-in constants
+//! `PI`, `E` and `TAU` (the `f64` constants of the same names), declared names, `let`
 //! names, vector elements `goal[1]` (literal index, range checked), and the functions `sqrt,
 //! exp, ln, sin, cos, tan, tanh, atan2, hypot, powi, powf`, as methods (`x.sqrt()`,
 //! `y.atan2(x)`, `a.hypot(b)`, `x.powi(2)`, `x.powf(y)`) or free calls (`sqrt(x)`,
 //! `atan2(y, x)`). The exponent of `powi` is an integer literal. Non-smooth functions (`abs`,
-//! `min`, `max`, `signum`, `floor`, ...) are rejected.
+//! `min`, `max`, `signum`, `floor`, ...) are rejected. The names `PI`, `E` and `TAU` are
+//! reserved: declaring one, or binding one with `let`, is an error (so a constant never
+//! silently changes meaning). Paths (`std::f64::consts::PI`, `f64::sqrt`, `a::b`) are not
+//! supported; the error names the built-in constant or function to write instead.
 //!
 //! # Derivative conventions
 //!
@@ -107,12 +114,21 @@
 //!
 //! Every problem is reported in one compile, each pointing at the offending tokens: unknown
 //! names, wrong dimensions or indices, duplicate declarations, sections or assignments,
-//! unsupported functions or operators, wrong argument counts, missing sections or dynamics,
-//! barriers that read inputs, do not depend on the state, or never reach the input through the
-//! dynamics, unknown barriers and wrong arities in safety lines, a terminal cost reading an
-//! input, a bad horizon, obstacle fields outside barriers, and relative degrees above the
-//! horizon. On error the struct is still emitted (with a stub impl) so that uses elsewhere do
-//! not produce follow-up errors.
+//! unsupported functions or operators, wrong argument counts, missing sections, missing
+//! dynamics (at the state's declaration in `states { .. }`), barriers that read inputs, do not
+//! depend on the state, or never reach the input through the dynamics, unknown barriers and
+//! wrong arities in safety lines, a terminal cost reading an input, a bad horizon, obstacle
+//! fields outside barriers, and relative degrees above the horizon. On error the struct is
+//! still emitted (with a stub impl) so that uses elsewhere do not produce follow-up errors.
+//!
+//! A cause is reported once per name, at its first occurrence, with the number of occurrences
+//! when there are several (``unknown name `spd` (4 occurrences, the first is shown)``), and a
+//! `let` whose value has errors adds none where it is used.
+//!
+//! An unknown name, section keyword or barrier comes with a "did you mean" suggestion when a
+//! known one is within a small edit distance (one edit per three characters, fewer edits than
+//! characters; letter case alone always counts): `w_poss` suggests `w_pos`, `stage_cots`
+//! suggests `stage_cost`.
 //!
 //! # Relative degree
 //!
@@ -127,13 +143,16 @@
 use proc_macro::TokenStream;
 
 mod check;
+mod checked;
 mod ctxt;
 mod degree;
 mod diff;
 mod emit;
 mod ir;
 mod items;
+mod keyword;
 mod lower;
+mod names;
 mod parse;
 
 /// Declares an optimal-control problem (grammar documented in the crate docs).

@@ -5,6 +5,7 @@
 
 use crate::ctxt::Ctxt;
 use crate::ir::{Graph, Id, Op1, Op2, Var};
+use crate::names::{constant, did_you_mean, path_message, CONSTANTS};
 use std::collections::HashMap;
 use syn::{BinOp, Expr, Lit, UnOp};
 
@@ -41,8 +42,9 @@ pub enum Context {
 pub struct Scope<'a> {
     /// Declared names.
     pub syms: &'a Symbols,
-    /// `let` bindings so far, latest last (later ones shadow earlier ones).
-    pub lets: Vec<(String, Id)>,
+    /// `let` bindings so far, latest last (later ones shadow earlier ones); `None` for a
+    /// binding whose value had errors, so that its uses add no further errors.
+    pub lets: Vec<(String, Option<Id>)>,
     /// What the block may read.
     pub context: Context,
     /// Name of the block for messages (`"terminal cost"`, ``"barrier `h`"``).
@@ -51,7 +53,10 @@ pub struct Scope<'a> {
 
 /// Largest `powi` exponent magnitude (keeps derivative exponents far from overflow).
 const MAX_POWI: i32 = 1 << 16;
-const SUPPORTED: &str = "sqrt, exp, ln, sin, cos, tan, tanh, atan2, hypot, powi, powf";
+/// The supported functions, callable as methods or free functions.
+pub const FUNCTIONS: &[&str] = &[
+    "sqrt", "exp", "ln", "sin", "cos", "tan", "tanh", "atan2", "hypot", "powi", "powf",
+];
 const NON_SMOOTH: &[&str] = &[
     "abs",
     "min",
@@ -80,9 +85,23 @@ impl Scope<'_> {
             );
             return;
         }
-        if let Some(id) = value {
-            self.lets.push((s, id));
+        if constant(&s).is_some() {
+            cx.error(
+                name,
+                format!("`{s}` is a built-in constant; a `let` cannot rebind it"),
+            );
+            return;
         }
+        self.lets.push((s, value));
+    }
+
+    /// A "did you mean" note for an unknown `name`: the closest declared name, `let` name or
+    /// built-in constant, if one is close.
+    fn suggest(&self, name: &str) -> String {
+        let declared = self.syms.keys().map(String::as_str);
+        let lets = self.lets.iter().map(|(n, _)| n.as_str());
+        let constants = CONSTANTS.iter().map(|c| c.0);
+        did_you_mean(name, declared.chain(lets).chain(constants))
     }
 
     /// Lowers one expression; `None` when it had errors (already reported).
@@ -93,14 +112,14 @@ impl Scope<'_> {
             Expr::Group(p) => self.lower(cx, g, &p.expr),
             Expr::Path(p) => match p.path.get_ident() {
                 Some(id) => self.name(cx, g, id, None, e),
-                None => cx.none(e, "expected a name"),
+                None => cx.none_once(e, path_message(&p.path, FUNCTIONS)),
             },
             Expr::Index(ix) => {
                 let Expr::Path(p) = &*ix.expr else {
                     return cx.none(&ix.expr, "only declared vectors can be indexed");
                 };
                 let Some(id) = p.path.get_ident() else {
-                    return cx.none(&ix.expr, "expected a name");
+                    return cx.none_once(&ix.expr, path_message(&p.path, FUNCTIONS));
                 };
                 let k = match &*ix.index {
                     Expr::Lit(syn::ExprLit {
@@ -145,7 +164,10 @@ impl Scope<'_> {
             }
             Expr::Call(c) => {
                 let name = match &*c.func {
-                    Expr::Path(p) => p.path.get_ident(),
+                    Expr::Path(p) => match p.path.get_ident() {
+                        Some(name) => Some(name),
+                        None => return cx.none_once(&c.func, path_message(&p.path, FUNCTIONS)),
+                    },
                     _ => None,
                 };
                 let Some(name) = name else {
@@ -169,11 +191,20 @@ impl Scope<'_> {
         let s = id.to_string();
         if index.is_none() {
             if let Some((_, v)) = self.lets.iter().rev().find(|(n, _)| *n == s) {
-                return Some(*v);
+                return *v;
             }
         }
         let Some(&sym) = self.syms.get(&s) else {
-            return cx.none(id, format!("unknown name `{s}`"));
+            return match (constant(&s), index) {
+                (Some(v), None) => Some(g.constant(v)),
+                (Some(_), Some(_)) => {
+                    cx.none_once(whole, format!("`{s}` is a constant and cannot be indexed"))
+                }
+                (None, _) => {
+                    cx.unknown_name(id, &self.suggest(&s));
+                    None
+                }
+            };
         };
         let vector = |base: usize, len: Option<usize>| -> Result<usize, String> {
             match (len, index) {
@@ -211,7 +242,7 @@ impl Scope<'_> {
         };
         match var {
             Ok(v) => Some(g.var(v)),
-            Err(msg) => cx.none(whole, msg),
+            Err(msg) => cx.none_once(whole, msg),
         }
     }
 
@@ -232,14 +263,18 @@ impl Scope<'_> {
                     name,
                     format!(
                         "`{f}` is non-smooth and not supported: every function of a spec must \
-                         be twice differentiable (supported: {SUPPORTED})"
+                         be twice differentiable (supported: {})",
+                        FUNCTIONS.join(", ")
                     ),
                 )
             }
             _ => {
                 return cx.none(
                     name,
-                    format!("unsupported function `{f}`; supported: {SUPPORTED}"),
+                    format!(
+                        "unsupported function `{f}`; supported: {}",
+                        FUNCTIONS.join(", ")
+                    ),
                 )
             }
         };

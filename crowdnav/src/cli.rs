@@ -225,7 +225,7 @@ pub struct TableArgs {
     /// Worker threads, at most 1024 (default: all cores).
     #[arg(long, allow_negative_numbers = true)]
     pub jobs: Option<i64>,
-    /// Output directory (default: results/table-<robot>).
+    /// Output directory (default: `results/table-<robot>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Hide the progress bar.
@@ -300,7 +300,7 @@ pub struct AnimateArgs {
     /// Gamma of the CBF controllers (default 0.08).
     #[arg(long, allow_negative_numbers = true)]
     pub gamma: Option<f64>,
-    /// Output file (default: results/animations/case<K>-<robot>.html).
+    /// Output file (default: `results/animations/case<K>-<robot>.html`).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }

@@ -15,6 +15,7 @@
 mod active_set;
 mod clarabel_qp;
 mod convexify;
+mod diagnostics;
 pub mod model;
 mod nlp;
 mod qp;
@@ -30,6 +31,7 @@ extern crate self as ocp_runtime;
 mod alloc_tests;
 
 pub use clarabel_qp::ClarabelQp;
+pub use diagnostics::{Constraint, ConstraintSide, SoftPenalty, Violation};
 pub use model::{
     Bound, FnInfo, ModelLayout, OcpModel, Pattern, Safety, SafetyKind, Scalar, SlackNorm,
     StageArgs, StageFn,

@@ -18,6 +18,7 @@
 //! `L = f - lambda' c - mu_l' (z - l) - mu_u' (u - z)`, inequality and bound multipliers are
 //! non-negative.
 
+use crate::diagnostics::{Constraint, ConstraintSide, SoftPenalty, Violation};
 use crate::model::{ModelLayout, OcpModel};
 use crate::nlp::Nlp;
 use crate::settings::{SettingsError, SqpSettings};
@@ -308,6 +309,60 @@ impl<M: OcpModel> OcpSolver<M> {
         } else {
             worst
         }
+    }
+
+    /// The worst-violated constraint at the current iterate (the solution after a solve),
+    /// named by its declaration, stage and obstacle ([`Violation::describe`] writes it as the
+    /// spec did); `None` when every constraint and bound holds to the feasibility tolerance.
+    /// Equalities count by their absolute value; a non-finite constraint value counts as an
+    /// infinite violation.
+    pub fn worst_violation(&mut self) -> Option<Violation> {
+        let tol = self.sqp.settings().tol_feasibility;
+        let (m, m_eq) = (self.num_constraints(), self.sqp.shape().m_eq);
+        let c = &mut self.tmp[..m];
+        self.sqp.with_nlp_and_primal(|nlp, z| nlp.constraints(z, c));
+        let mut worst: Option<(f64, Violation)> = None;
+        let mut offer = |amount: f64, source: Option<(Constraint, usize)>| {
+            let amount = if amount.is_nan() {
+                f64::INFINITY
+            } else {
+                amount
+            };
+            if amount > tol && worst.is_none_or(|(a, _)| amount > a) {
+                if let Some((constraint, stage)) = source {
+                    let v = Violation {
+                        constraint,
+                        stage,
+                        amount,
+                    };
+                    worst = Some((amount, v));
+                }
+            }
+        };
+        let nlp = self.sqp.nlp();
+        for (row, &v) in c.iter().enumerate() {
+            let amount = if row < m_eq { v.abs() } else { -v };
+            offer(amount, nlp.row_source(row));
+        }
+        nlp.bounds(&mut self.lo, &mut self.up);
+        let (sh, z) = (self.sqp.shape(), self.sqp.primal());
+        for (&i, &l) in sh.lower_bounded.iter().zip(&self.lo) {
+            offer(l - z[i], Some(nlp.bound_source(i, ConstraintSide::Lower)));
+        }
+        for (&i, &u) in sh.upper_bounded.iter().zip(&self.up) {
+            offer(z[i] - u, Some(nlp.bound_source(i, ConstraintSide::Upper)));
+        }
+        worst.map(|(_, v)| v)
+    }
+
+    /// How the exact penalty of the softened safety lines fared at the current iterate: the
+    /// largest soft multiplier against the penalty and the active slacks; `None` for a model
+    /// without softened lines.
+    pub fn soft_penalty(&self) -> Option<SoftPenalty> {
+        let tol = self.sqp.settings().tol_feasibility;
+        self.sqp
+            .nlp()
+            .soft_penalty(self.sqp.primal(), self.sqp.multipliers(), tol)
     }
 
     /// Evaluates the NLP at `z`: returns the objective and writes the constraints `c`

@@ -3,7 +3,10 @@
 mod common;
 
 use common::{crowd, set_crowd, step, Di, Kind, M, N};
-use ocp_runtime::{InputError, Nlp, OcpNlp, OcpSolver, SolveStatus, SqpMode, SqpSettings};
+use ocp_runtime::{
+    Constraint, ConstraintSide, InputError, Nlp, OcpNlp, OcpSolver, SolveStatus, SqpMode,
+    SqpSettings, Violation,
+};
 
 fn solver(kind: Kind, settings: SqpSettings) -> OcpSolver<Di> {
     OcpSolver::new(Di(kind), settings).unwrap()
@@ -755,4 +758,93 @@ fn the_initial_distance_is_the_smallest_stage_zero_barrier() {
     let mut dcbf = solver(Kind::Dcbf, SqpSettings::default());
     place(&mut dcbf, [0.6, 0.3, 0.3]);
     assert_eq!(dcbf.initial_distance(), None);
+}
+
+/// The hard D-CBF with a human right ahead of a robot at 1 m/s (see
+/// `unsatisfiable_hard_cbf_is_infeasible_and_soft_is_solved`).
+fn human_ahead(kind: Kind) -> OcpSolver<Di> {
+    let mut s = solver(kind, SqpSettings::default());
+    s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
+    s.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
+    for k in 0..=N {
+        for i in 0..M {
+            let o = if i == 0 {
+                [0.9, 0.0, 0.3]
+            } else {
+                [-20.0, 10.0 * i as f64, 0.3]
+            };
+            s.set_obstacle(k, i, &o).unwrap();
+        }
+    }
+    s
+}
+
+#[test]
+fn an_infeasible_solve_names_its_worst_violated_constraint() {
+    let mut hard = human_ahead(Kind::Dcbf);
+    let r = hard.solve();
+    assert_eq!(r.status, SolveStatus::Infeasible);
+    let v = hard
+        .worst_violation()
+        .expect("an infeasible point violates a row");
+    // The human ahead is obstacle 0; the violation is the infeasibility's size.
+    assert_eq!(
+        v.constraint,
+        Constraint::Safety {
+            line: 0,
+            obstacle: 0
+        },
+        "{v:?}"
+    );
+    assert!((v.amount - r.kkt.feasibility).abs() < 1e-12, "{v:?} {r:?}");
+    let text = v.describe(hard.layout());
+    assert!(
+        text.starts_with(&format!(
+            "`dcbf(h, gamma)` for obstacle 0 at stage {}",
+            v.stage
+        )),
+        "{text}"
+    );
+    assert!(hard.soft_penalty().is_none());
+}
+
+#[test]
+fn a_solved_point_violates_nothing_and_reports_its_soft_penalty() {
+    let mut soft = human_ahead(Kind::Scmpc);
+    assert_eq!(soft.solve().status, SolveStatus::Solved);
+    assert_eq!(soft.worst_violation(), None);
+    // The human cannot be avoided: slacks are active and the penalty is not exact.
+    let p = soft.soft_penalty().expect("a softened line");
+    assert_eq!(p.penalty, 100.0);
+    assert!(p.active_slacks > 0 && !p.is_exact(), "{p:?}");
+    assert!(p.max_multiplier <= p.penalty * (1.0 + 1e-6), "{p:?}");
+    // Without the human the penalty is exact.
+    let mut free = solver(Kind::Scmpc, SqpSettings::default());
+    scene(&mut free, Kind::Scmpc, [0.0, 0.0, 0.0, 0.0]);
+    for k in 0..=N {
+        for i in 0..M {
+            free.set_obstacle(k, i, &[-20.0, 10.0 * i as f64, 0.3])
+                .unwrap();
+        }
+    }
+    assert_eq!(free.solve().status, SolveStatus::Solved);
+    let p = free.soft_penalty().unwrap();
+    assert!(p.is_exact(), "{p:?}");
+}
+
+#[test]
+fn a_violated_bound_is_named_as_the_spec_wrote_it() {
+    let s = solver(Kind::Dc, SqpSettings::default());
+    let v = Violation {
+        constraint: Constraint::InputBound {
+            input: 1,
+            side: ConstraintSide::Lower,
+        },
+        stage: 4,
+        amount: 0.5,
+    };
+    assert_eq!(
+        v.describe(s.layout()),
+        "bound `ay >= -a_max` at stage 4, violated by 5.000e-1"
+    );
 }

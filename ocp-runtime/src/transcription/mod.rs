@@ -22,6 +22,7 @@ use crate::status::InputError;
 use thiserror::Error;
 
 mod eval;
+mod rows;
 
 /// The model's declarations are inconsistent; the message says how.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]

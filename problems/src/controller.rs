@@ -133,4 +133,17 @@ pub trait Controller: Send {
     fn reset(&mut self);
     /// Decide the action for this step.
     fn act(&mut self, obs: &Observation<'_>) -> Decision;
+    /// After a step that braked because its solve gave no plan: the worst-violated constraint
+    /// at the solver's iterate, named as the spec declared it (``dcbf(h, gamma)` for obstacle
+    /// 3 at stage 1, violated by 1.2e-1`). `None` otherwise, and for policies that solve
+    /// nothing.
+    fn failure(&self) -> Option<String> {
+        None
+    }
+    /// After a step whose plan was applied: whether the exact penalty of its softened safety
+    /// lines was exact (no active slack, every soft multiplier below the penalty: the plan is
+    /// the hard problem's). `None` for controllers without softened lines and after a brake.
+    fn penalty_exact(&self) -> Option<bool> {
+        None
+    }
 }

@@ -19,7 +19,7 @@ use crate::controller::{Action, BrakeReason, Controller, Decision, Observation};
 pub use crate::escape::turn_toward;
 use crate::escape::Escape;
 use crate::prediction::predict;
-use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
+use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings, Violation};
 use std::time::{Duration, Instant};
 
 /// How a robot model maps observations to the model's state and inputs to actions.
@@ -90,6 +90,12 @@ pub struct MpcController<M: OcpModel> {
     /// The time budget of one control step (the settings' [`SqpSettings::max_time`]): the
     /// first solve has all of it, the stall escape what is left.
     budget: Option<Duration>,
+    /// The worst-violated constraint at the iterate of the last step that braked after a
+    /// solve (see [`Controller::failure`]).
+    last_violation: Option<Violation>,
+    /// Whether the last applied plan's exact penalty was exact (see
+    /// [`Controller::penalty_exact`]).
+    last_penalty_exact: Option<bool>,
 }
 
 /// A stored iterate of the solver.
@@ -207,6 +213,8 @@ impl<M: OcpModel> MpcController<M> {
             },
             constraints: vec![0.0; m],
             budget: settings.max_time,
+            last_violation: None,
+            last_penalty_exact: None,
         })
     }
 
@@ -427,9 +435,44 @@ pub fn usable(status: SolveStatus, feasibility: f64, tol_feasibility: f64) -> bo
     }
 }
 
+impl<M: OcpModel> MpcController<M> {
+    /// Keeps what the step's solve says about its constraints: the worst violation when it
+    /// braked after a solve, the penalty's exactness when its plan is applied.
+    ///
+    /// The violation is that of the iterate's inputs rolled out through the exact dynamics
+    /// (the plan as the robot would drive it; the warm start is dropped after a brake anyway):
+    /// an iterate of the elastic phase spreads its violation over the dynamics rows, which
+    /// would name a dynamics row instead of the safety line or bound that cannot hold.
+    fn record_diagnostics(&mut self, step: Result<(), BrakeReason>) {
+        let solved = matches!(
+            step,
+            Err(BrakeReason::OutOfTime) | Err(BrakeReason::NoUsablePlan)
+        );
+        self.last_violation = if solved {
+            self.solver.roll_out_inputs();
+            self.solver.worst_violation()
+        } else {
+            None
+        };
+        self.last_penalty_exact = match step {
+            Ok(()) => self.solver.soft_penalty().map(|p| p.is_exact()),
+            Err(_) => None,
+        };
+    }
+}
+
 impl<M: OcpModel + Send> Controller for MpcController<M> {
     fn name(&self) -> &str {
         &self.name
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.last_violation
+            .map(|v| v.describe(self.solver.layout()))
+    }
+
+    fn penalty_exact(&self) -> Option<bool> {
+        self.last_penalty_exact
     }
 
     fn reset(&mut self) {
@@ -444,6 +487,7 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         }
         let step = self.step(obs, start);
         let solve_time = Some(start.elapsed());
+        self.record_diagnostics(step);
         match step {
             Ok(()) => {
                 self.warm = true;

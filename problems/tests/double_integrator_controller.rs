@@ -8,6 +8,7 @@
 mod common;
 
 use common::{loaded_solver, standing, DT};
+use ocp_runtime::SqpSettings;
 use problems::controller::{Action, BrakeReason, Human, Observation, RobotState};
 use problems::double_integrator::{DiMpcDc, DiOurs};
 use problems::escape::STALL_SPEED;
@@ -140,4 +141,58 @@ fn mpc_dc_brakes_when_the_current_state_violates_its_distance_constraint() {
         assert!(s.solve().status.is_ok(), "gap {gap}");
         assert_eq!(s.initial_distance().map(|h| h < 0.0), Some(fails));
     }
+}
+
+/// A robot driving at 0.8 m/s straight at a human 0.9 m ahead: MPC-D-CBF's hard barrier
+/// cannot hold, the controller brakes, and it names the safety line that failed. The softened
+/// controller drives on, and says that its penalty was not exact (a slack is active), while
+/// in the open it is.
+#[test]
+fn a_failed_step_names_its_constraint_and_soft_steps_report_exactness() {
+    let at = [0.0, -4.0];
+    let humans: Vec<Human> = std::iter::once(standing([at[0], at[1] + 0.9]))
+        .chain(common::far_humans(4))
+        .collect();
+    let mut robot = robot_resting_at(at);
+    robot.velocity = [0.0, 0.8];
+    let obs = Observation {
+        robot,
+        goal: [at[0], at[1] + 8.0],
+        humans: &humans,
+        time_step: DT,
+    };
+    // Without the time budget, so that the verdict does not depend on the machine's speed.
+    let unbudgeted = SqpSettings {
+        max_time: None,
+        ..registry::settings_for_kind(Kind::MpcDcbf, registry::settings())
+    };
+    let mut hard = registry::build_tuned(
+        Robot::DoubleIntegrator,
+        Kind::MpcDcbf,
+        Some(GAMMA),
+        &[],
+        unbudgeted,
+    )
+    .expect("controller");
+    let d = hard.act(&obs);
+    assert_eq!(d.brake_reason, Some(BrakeReason::NoUsablePlan), "{d:?}");
+    let why = hard.failure().expect("a failed solve names a constraint");
+    assert!(
+        why.starts_with("`dcbf(h, gamma)` for obstacle 0 at stage "),
+        "{why}"
+    );
+    assert_eq!(hard.penalty_exact(), None);
+    let mut soft =
+        registry::build(Robot::DoubleIntegrator, Kind::Ours, Some(GAMMA)).expect("controller");
+    let d = soft.act(&obs);
+    assert!(!d.solver_failed, "{d:?}");
+    assert_eq!(soft.failure(), None);
+    assert_eq!(soft.penalty_exact(), Some(false));
+    let open: Vec<Human> = common::far_humans(5).collect();
+    let d = soft.act(&Observation {
+        humans: &open,
+        ..obs
+    });
+    assert!(!d.solver_failed, "{d:?}");
+    assert_eq!(soft.penalty_exact(), Some(true));
 }

@@ -3,15 +3,14 @@
 //!
 //! `cargo bench -p ocp-runtime --bench closed_loop` prints median / p99 solve time and the mean
 //! SQP iterations over all steps of several deterministic episodes. Default `SqpSettings`,
-//! changed by the environment: `TOL`, `QP_TOL`, `MIN_EIG` (values), `NO_EQUIL`, `NO_SOC`,
-//! `REFINE`, `NO_GUESS` (no active-set guess), `SINGLE_START` (`Multistart::Off`), `REPEATS`;
-//! `--mirror` for eigenvalue mirroring.
+//! changed by the environment: `TOL`, `QP_TOL`, `MIN_EIG` (values), `NO_SOC`, `NO_GUESS` (no
+//! active-set guess), `SINGLE_START` (`Multistart::Off`), `REPEATS`.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
 use common::{set_crowd, step, Di, Kind, Walker, N};
-use ocp_runtime::{EigenvalueFix, OcpSolver, SolveStatus, SqpSettings};
+use ocp_runtime::{OcpSolver, SolveStatus, SqpSettings};
 use std::time::Duration;
 
 /// Deterministic pseudo-random numbers in [0, 1).
@@ -45,9 +44,6 @@ fn episode_crowd(rng: &mut Lcg) -> Vec<Walker> {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mut b = SqpSettings::builder();
-    if args.iter().any(|a| a == "--mirror") {
-        b = b.eigenvalue_fix(EigenvalueFix::Mirror);
-    }
     if let Some(v) = std::env::var("MIN_EIG").ok().and_then(|v| v.parse().ok()) {
         b = b.min_eigenvalue(v);
     }
@@ -58,14 +54,8 @@ fn main() {
     if let Some(v) = env("TOL").and_then(|v| v.parse().ok()) {
         b = b.tol(v);
     }
-    if env("NO_EQUIL").is_some() {
-        b = b.qp_equilibrate(false);
-    }
     if env("NO_SOC").is_some() {
         b = b.second_order_correction(false);
-    }
-    if env("REFINE").is_some() {
-        b = b.qp_iterative_refinement(true);
     }
     if env("NO_GUESS").is_some() {
         b = b.qp_active_set_guess(None);

@@ -85,7 +85,7 @@ fn evaluation_and_assembly_do_not_allocate() {
             nlp.constraints(&z, &mut c);
             nlp.jacobian(&z, &mut jac);
             nlp.hessian(&z, 1.0, &lam, &mut hess);
-            conv.convexify(&hess, 1e-4, false, &mut pv);
+            conv.convexify(&hess, 1e-4, &mut pv);
             asm.fill(&z, &c, &jac, &lo, &up);
             asm.fill_elastic(&z, &g, &c, &jac, &lo, &up, 1e3);
             assert!(f.is_finite());

@@ -17,6 +17,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+/// Interior-point iterations of one QP before it counts as failed.
+const QP_MAX_ITER: u32 = 100;
+
 /// No deadline, in [`Deadline`]'s encoding.
 const NO_DEADLINE: u64 = u64::MAX;
 
@@ -69,12 +72,12 @@ impl ClarabelQp {
             .verbose(false)
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
-            .max_iter(s.qp_max_iter)
+            .max_iter(QP_MAX_ITER)
             .tol_gap_abs(s.qp_tol)
             .tol_gap_rel(s.qp_tol)
             .tol_feas(s.qp_tol)
-            .equilibrate_enable(s.qp_equilibrate)
-            .iterative_refinement_enable(s.qp_iterative_refinement)
+            .equilibrate_enable(true)
+            .iterative_refinement_enable(false)
             .max_step_fraction(s.qp_max_step_fraction)
             .build()
             .ok()

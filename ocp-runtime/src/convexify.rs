@@ -174,8 +174,8 @@ impl Convexifier {
     /// Convexifies `hess` (values of the shape's lower-triangular pattern) into `out`
     /// (values of [`upper_pattern`](Self::upper_pattern)). Returns the number of components
     /// that needed clipping.
-    pub fn convexify(&mut self, hess: &[f64], delta: f64, mirror: bool, out: &mut [f64]) -> usize {
-        self.convexify_decoupled(hess, &[], delta, mirror, out)
+    pub fn convexify(&mut self, hess: &[f64], delta: f64, out: &mut [f64]) -> usize {
+        self.convexify_decoupled(hess, &[], delta, out)
     }
 
     /// Like [`convexify`](Self::convexify), after dropping every Hessian entry that couples a
@@ -190,7 +190,6 @@ impl Convexifier {
         hess: &[f64],
         on_bound: &[bool],
         delta: f64,
-        mirror: bool,
         out: &mut [f64],
     ) -> usize {
         self.dense.fill(0.0);
@@ -207,7 +206,7 @@ impl Convexifier {
             let (_, s, o) = self.comps[ci];
             let block = &mut self.dense[o..o + s * s];
             if !cholesky_ok(block, s, delta, &mut self.work) {
-                clip(block, s, delta, mirror, &mut self.work, &mut self.vecs);
+                clip(block, s, delta, &mut self.work, &mut self.vecs);
                 clipped += 1;
             }
             for j in 0..s {
@@ -246,9 +245,8 @@ fn cholesky_ok(b: &[f64], s: usize, delta: f64, l: &mut [f64]) -> bool {
     true
 }
 
-/// Replaces the symmetric block by `V diag(max(l, delta)) V'` (or `max(|l|, delta)` when
-/// `mirror`), from cyclic Jacobi rotations.
-fn clip(b: &mut [f64], s: usize, delta: f64, mirror: bool, a: &mut [f64], v: &mut [f64]) {
+/// Replaces the symmetric block by `V diag(max(l, delta)) V'`, from cyclic Jacobi rotations.
+fn clip(b: &mut [f64], s: usize, delta: f64, a: &mut [f64], v: &mut [f64]) {
     let a = &mut a[..s * s];
     let v = &mut v[..s * s];
     a.copy_from_slice(b);
@@ -301,7 +299,7 @@ fn clip(b: &mut [f64], s: usize, delta: f64, mirror: bool, a: &mut [f64], v: &mu
     }
     for k in 0..s {
         let l = a[k * s + k];
-        a[k * s + k] = if mirror { l.abs() } else { l }.max(delta);
+        a[k * s + k] = l.max(delta);
     }
     for i in 0..s {
         for j in 0..s {
@@ -324,14 +322,14 @@ mod tests {
         let mut b = vec![1.0, 2.0, 2.0, 1.0];
         let mut a = vec![0.0; 4];
         let mut v = vec![0.0; 4];
-        clip(&mut b, 2, 0.0, false, &mut a, &mut v);
+        clip(&mut b, 2, 0.0, &mut a, &mut v);
         // Clipping -1 to 0 leaves 3 * (1,1)(1,1)'/2.
         for x in &b {
             assert!((x - 1.5).abs() < 1e-12, "{b:?}");
         }
-        // Mirroring -1 to 1 gives 3 P1 + 1 P2 = [[2, 1], [1, 2]].
+        // Clipping -1 to 1 gives 3 P1 + 1 P2 = [[2, 1], [1, 2]].
         let mut b = vec![1.0, 2.0, 2.0, 1.0];
-        clip(&mut b, 2, 0.0, true, &mut a, &mut v);
+        clip(&mut b, 2, 1.0, &mut a, &mut v);
         for (x, want) in b.iter().zip([2.0, 1.0, 1.0, 2.0]) {
             assert!((x - want).abs() < 1e-12, "{b:?}");
         }
@@ -362,7 +360,7 @@ mod tests {
         assert_eq!(conv.upper_pattern(0).1.len(), 3);
         // Coupled: the negative eigenvalue is clipped, the diagonal grows.
         let mut out = vec![0.0; 3];
-        assert_eq!(conv.convexify(&hess, 1e-4, false, &mut out), 1);
+        assert_eq!(conv.convexify(&hess, 1e-4, &mut out), 1);
         assert!(
             out[0] > 0.5 && out[2] > 1.0 && out[1].abs() > 0.5,
             "{out:?}"
@@ -371,15 +369,15 @@ mod tests {
         // exact; the block is positive definite, so nothing is clipped.
         let mut out = vec![0.0; 3];
         assert_eq!(
-            conv.convexify_decoupled(&hess, &[true, false], 1e-4, false, &mut out),
+            conv.convexify_decoupled(&hess, &[true, false], 1e-4, &mut out),
             0
         );
         assert_eq!(out, vec![0.1, 0.0, 1.0]);
         // An empty mask is the coupled convexification.
         let mut again = vec![0.0; 3];
-        conv.convexify_decoupled(&hess, &[], 1e-4, false, &mut again);
+        conv.convexify_decoupled(&hess, &[], 1e-4, &mut again);
         let mut plain = vec![0.0; 3];
-        conv.convexify(&hess, 1e-4, false, &mut plain);
+        conv.convexify(&hess, 1e-4, &mut plain);
         assert_eq!(again, plain);
     }
 }

@@ -39,7 +39,7 @@ pub use model::{
 pub use nlp::{Nlp, NlpShape, SparsityPattern};
 pub use qp::{QpBackend, QpStatus, QpStructure};
 pub use settings::{
-    EigenvalueFix, HessianMode, Multistart, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder,
+    HessianMode, Multistart, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder,
 };
 pub use solver::{OcpSolver, SetupError};
 pub use sqp::{ShapeError, SqpSolver};

@@ -15,17 +15,6 @@ pub enum HessianMode {
     GaussNewton,
 }
 
-/// How negative eigenvalues of a Hessian block are replaced.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum EigenvalueFix {
-    /// `max(l, min_eigenvalue)`: negative curvature is removed.
-    #[default]
-    Clip,
-    /// `max(|l|, min_eigenvalue)`: negative curvature is mirrored, which keeps steps short
-    /// along directions of strong constraint curvature.
-    Mirror,
-}
-
 /// Which iteration scheme [`crate::SqpSolver::solve`] runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SqpMode {
@@ -83,10 +72,10 @@ pub struct SqpSettings {
     pub hessian: HessianMode,
     /// Full SQP or real-time iteration.
     pub mode: SqpMode,
-    /// Smallest eigenvalue kept in each Hessian block.
+    /// Smallest eigenvalue kept in each Hessian block: smaller and negative eigenvalues are
+    /// raised to it (negative curvature is removed, not mirrored: mirroring kept steps short
+    /// along strongly curved constraints and took more iterations in closed loop).
     pub min_eigenvalue: f64,
-    /// Replacement of negative eigenvalues.
-    pub eigenvalue_fix: EigenvalueFix,
     /// Before the convexification, drop the Hessian entries that couple a variable lying on
     /// one of its bounds (to `tol_feasibility`, relative to `max(1, |bound|)`) to other
     /// variables. Where the bound stays active these entries do not act, and the curvature of
@@ -103,16 +92,10 @@ pub struct SqpSettings {
     /// few percent for dozens of iterations. Elastic QPs are never regularised. `0` turns it
     /// off.
     pub step_regularization: f64,
-    /// Initial weight of the l1 exact-penalty merit function.
-    pub penalty_init: f64,
-    /// The penalty is kept at least `penalty_margin * max |lambda|`.
-    pub penalty_margin: f64,
     /// Armijo sufficient-decrease constant.
     pub armijo: f64,
     /// Step-length reduction factor of the backtracking line search.
     pub backtrack: f64,
-    /// Smallest step length tried before the line search gives up.
-    pub min_step: f64,
     /// Try a second-order correction when a full step is rejected.
     pub second_order_correction: bool,
     /// With [`qp_active_set_guess`](Self::qp_active_set_guess): a correction QP that the
@@ -121,10 +104,6 @@ pub struct SqpSettings {
     /// repairs the curvature of the constraints along a step already computed, and an
     /// interior-point solve of it costs as much as the step's own QP.
     pub second_order_correction_unguessed: bool,
-    /// Initial weight of the elastic variables when a QP is infeasible.
-    pub elastic_penalty: f64,
-    /// Largest weight of the elastic variables.
-    pub elastic_penalty_max: f64,
     /// Before declaring [`Infeasible`](crate::SolveStatus::Infeasible), restart once from the
     /// iterate pushed strictly inside its bounds, with multipliers and penalties reset. This
     /// escapes degenerate points of the violation on a bound (where the linearisation loses
@@ -140,14 +119,8 @@ pub struct SqpSettings {
     /// minimiser above the tolerance from every one of these starts, which is as much as a
     /// local method can certify. Costs nothing on problems the first start solves.
     pub multistart: Multistart,
-    /// Maximum interior-point iterations of one QP.
-    pub qp_max_iter: u32,
     /// Absolute and relative gap and feasibility tolerance of the QP solver.
     pub qp_tol: f64,
-    /// Equilibrate the QP data (scaling frozen at the first QP of a problem).
-    pub qp_equilibrate: bool,
-    /// Iterative refinement of the QP solver's linear systems.
-    pub qp_iterative_refinement: bool,
     /// Fraction of the distance to the cone boundary that one interior-point step may cover
     /// (Clarabel's `max_step_fraction`).
     pub qp_max_step_fraction: f64,
@@ -171,24 +144,15 @@ impl Default for SqpSettings {
             hessian: HessianMode::Exact,
             mode: SqpMode::Full,
             min_eigenvalue: 1e-4,
-            eigenvalue_fix: EigenvalueFix::Clip,
             decouple_bounds: true,
             step_regularization: 1e-2,
-            penalty_init: 10.0,
-            penalty_margin: 1.1,
             armijo: 1e-4,
             backtrack: 0.5,
-            min_step: 1e-6,
             second_order_correction: true,
             second_order_correction_unguessed: true,
-            elastic_penalty: 1e3,
-            elastic_penalty_max: 1e8,
             infeasibility_restart: true,
             multistart: Multistart::Infeasible,
-            qp_max_iter: 100,
             qp_tol: 1e-9,
-            qp_equilibrate: true,
-            qp_iterative_refinement: false,
             qp_max_step_fraction: 0.99,
             qp_active_set_guess: Some(3),
         }
@@ -258,8 +222,6 @@ impl SqpSettings {
             ("tol_stationarity", self.tol_stationarity),
             ("tol_feasibility", self.tol_feasibility),
             ("tol_complementarity", self.tol_complementarity),
-            ("penalty_init", self.penalty_init),
-            ("elastic_penalty", self.elastic_penalty),
             ("qp_tol", self.qp_tol),
         ] {
             if !positive(v) {
@@ -272,28 +234,11 @@ impl SqpSettings {
         if !(self.min_eigenvalue.is_finite() && self.min_eigenvalue >= 0.0) {
             return err("min_eigenvalue", "must be finite and non-negative");
         }
-        if !(self.penalty_margin.is_finite() && self.penalty_margin >= 1.0) {
-            return err("penalty_margin", "must be finite and at least 1");
-        }
         if !(self.armijo > 0.0 && self.armijo < 0.5) {
             return err("armijo", "must lie in (0, 0.5)");
         }
         if !(self.backtrack > 0.0 && self.backtrack < 1.0) {
             return err("backtrack", "must lie in (0, 1)");
-        }
-        if !(self.min_step > 0.0 && self.min_step < 1.0) {
-            return err("min_step", "must lie in (0, 1)");
-        }
-        if !(self.elastic_penalty_max.is_finite()
-            && self.elastic_penalty_max >= self.elastic_penalty)
-        {
-            return err(
-                "elastic_penalty_max",
-                "must be finite and >= elastic_penalty",
-            );
-        }
-        if self.qp_max_iter == 0 {
-            return err("qp_max_iter", "must be at least 1");
         }
         if !(self.qp_max_step_fraction > 0.0 && self.qp_max_step_fraction < 1.0) {
             return err("qp_max_step_fraction", "must lie in (0, 1)");
@@ -330,42 +275,24 @@ impl SqpSettingsBuilder {
         mode: SqpMode,
         /// See [`SqpSettings::min_eigenvalue`].
         min_eigenvalue: f64,
-        /// See [`SqpSettings::eigenvalue_fix`].
-        eigenvalue_fix: EigenvalueFix,
         /// See [`SqpSettings::decouple_bounds`].
         decouple_bounds: bool,
         /// See [`SqpSettings::step_regularization`].
         step_regularization: f64,
-        /// See [`SqpSettings::penalty_init`].
-        penalty_init: f64,
-        /// See [`SqpSettings::penalty_margin`].
-        penalty_margin: f64,
         /// See [`SqpSettings::armijo`].
         armijo: f64,
         /// See [`SqpSettings::backtrack`].
         backtrack: f64,
-        /// See [`SqpSettings::min_step`].
-        min_step: f64,
         /// See [`SqpSettings::second_order_correction`].
         second_order_correction: bool,
         /// See [`SqpSettings::second_order_correction_unguessed`].
         second_order_correction_unguessed: bool,
-        /// See [`SqpSettings::elastic_penalty`].
-        elastic_penalty: f64,
-        /// See [`SqpSettings::elastic_penalty_max`].
-        elastic_penalty_max: f64,
         /// See [`SqpSettings::infeasibility_restart`].
         infeasibility_restart: bool,
         /// See [`SqpSettings::multistart`].
         multistart: Multistart,
-        /// See [`SqpSettings::qp_max_iter`].
-        qp_max_iter: u32,
         /// See [`SqpSettings::qp_tol`].
         qp_tol: f64,
-        /// See [`SqpSettings::qp_equilibrate`].
-        qp_equilibrate: bool,
-        /// See [`SqpSettings::qp_iterative_refinement`].
-        qp_iterative_refinement: bool,
         /// See [`SqpSettings::qp_max_step_fraction`].
         qp_max_step_fraction: f64,
         /// See [`SqpSettings::qp_active_set_guess`].

@@ -8,7 +8,7 @@ use super::kkt::all_finite;
 use super::{inf_violation, l1_violation, SqpSolver};
 use crate::nlp::Nlp;
 use crate::qp::{QpBackend, QpStatus};
-use crate::settings::{EigenvalueFix, HessianMode, SqpMode};
+use crate::settings::{HessianMode, SqpMode};
 use crate::status::{InputError, SolveResult, SolveStatus};
 use std::time::Instant;
 
@@ -32,6 +32,15 @@ const BLIND_CURVATURE: f64 = 2.0;
 /// Consecutive blind full steps that lower the objective and grow the iterate after which
 /// the solve counts as diverging.
 const BLIND_STEPS: usize = 10;
+/// Initial weight of the l1 merit function, and its weight again after an elastic phase.
+const PENALTY_INIT: f64 = 10.0;
+/// The merit weight is kept at least this multiple of the largest QP multiplier.
+const PENALTY_MARGIN: f64 = 1.1;
+/// Initial weight of the elastic variables when a QP is infeasible; it grows tenfold per
+/// elastic iteration.
+const ELASTIC_PENALTY: f64 = 1e3;
+/// Largest weight of the elastic variables.
+const ELASTIC_PENALTY_MAX: f64 = 1e8;
 
 /// What one start carries from one SQP iteration to the next.
 struct IterationState {
@@ -94,8 +103,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         self.qp_tight.set_deadline(deadline);
         let full = self.settings.mode == SqpMode::Full;
         let mut it = IterationState {
-            nu: self.settings.penalty_init,
-            w_el: self.settings.elastic_penalty,
+            nu: PENALTY_INIT,
+            w_el: ELASTIC_PENALTY,
             pushed: false,
             stall: 0,
             theta_prev: f64::INFINITY,
@@ -173,9 +182,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             } else {
                 self.leave_elastic(&mut it);
             }
-            it.nu = it
-                .nu
-                .max(self.settings.penalty_margin * self.qp_multiplier_max());
+            it.nu = it.nu.max(PENALTY_MARGIN * self.qp_multiplier_max());
             if !full {
                 return self.rti_step(res, elastic, theta_lin);
             }
@@ -239,7 +246,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         if !all_finite(&self.hess) {
             return None;
         }
-        let mirror = st.eigenvalue_fix == EigenvalueFix::Mirror;
         let decoupled = st.decouple_bounds && it.short_steps < DECOUPLING_SHORT_STEPS;
         let on_bound: &[bool] = if decoupled {
             self.mark_on_bound();
@@ -247,13 +253,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         } else {
             &[]
         };
-        self.conv.convexify_decoupled(
-            &self.hess,
-            on_bound,
-            st.min_eigenvalue,
-            mirror,
-            &mut self.pv,
-        );
+        self.conv
+            .convexify_decoupled(&self.hess, on_bound, st.min_eigenvalue, &mut self.pv);
         if it.reg > 0.0 {
             self.conv.shift_diagonal(&mut self.pv, it.reg);
         }
@@ -274,9 +275,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         // The violation is minimised with the coupled Hessian: the elastic steps leave the
         // bounds more often than they keep them.
         if decoupled || it.reg > 0.0 {
-            let mirror = st.eigenvalue_fix == EigenvalueFix::Mirror;
             self.conv
-                .convexify(&self.hess, st.min_eigenvalue, mirror, &mut self.pv);
+                .convexify(&self.hess, st.min_eigenvalue, &mut self.pv);
         }
         self.asm.fill_elastic(
             &self.z, &self.g, &self.c, &self.jac, &self.lo, &self.up, it.w_el,
@@ -321,7 +321,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             // The linearised violation cannot be reduced although the objective no longer
             // matters in the elastic QP (largest weight).
             let no_decrease =
-                it.w_el >= st.elastic_penalty_max && theta - theta_lin <= 1e-6 * theta.max(1.0);
+                it.w_el >= ELASTIC_PENALTY_MAX && theta - theta_lin <= 1e-6 * theta.max(1.0);
             let stalled = it.stall >= STALL_ITERATIONS;
             if kkt_point || no_decrease || stalled {
                 if it.pushed || !st.infeasibility_restart {
@@ -334,26 +334,26 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 self.lam.fill(0.0);
                 self.mul.fill(0.0);
                 self.muu.fill(0.0);
-                it.nu = st.penalty_init;
-                it.w_el = st.elastic_penalty;
+                it.nu = PENALTY_INIT;
+                it.w_el = ELASTIC_PENALTY;
                 it.stall = 0;
                 it.theta_prev = f64::INFINITY;
                 return ElasticVerdict::Restarted;
             }
         }
         it.nu = it.nu.max(it.w_el);
-        it.w_el = (it.w_el * 10.0).min(st.elastic_penalty_max);
+        it.w_el = (it.w_el * 10.0).min(ELASTIC_PENALTY_MAX);
         ElasticVerdict::Step
     }
 
     /// A normal iteration after elastic ones: the elastic weight (up to
-    /// `elastic_penalty_max`) is no longer needed in the merit function, where it would let
+    /// `ELASTIC_PENALTY_MAX`) is no longer needed in the merit function, where it would let
     /// rounding-level constraint residuals outweigh the objective; the multipliers set the
     /// penalty again.
     fn leave_elastic(&mut self, it: &mut IterationState) {
         it.stall = 0;
         if it.theta_prev.is_finite() {
-            it.nu = self.settings.penalty_init;
+            it.nu = PENALTY_INIT;
         }
         it.theta_prev = f64::INFINITY;
     }
@@ -395,7 +395,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         let f_start = self.f;
         let mut alpha = self.line_search(it.nu, theta, theta_lin, elastic, res);
         if alpha.is_none() && !elastic && self.tight_step(res) {
-            it.nu = it.nu.max(st.penalty_margin * self.qp_multiplier_max());
+            it.nu = it.nu.max(PENALTY_MARGIN * self.qp_multiplier_max());
             alpha = self.line_search(it.nu, theta, theta_lin, elastic, res);
         }
         let Some(alpha) = alpha else {

@@ -9,9 +9,9 @@
 //! l1 norm of the constraint violation. The step is accepted when
 //! `phi(z + a d) <= phi(z) + armijo * a * D`, `D = g'd + nu (theta_lin - theta)` the directional
 //! derivative (`theta_lin = 0` unless the QP was relaxed). The penalty is raised to
-//! `penalty_margin * max |lambda_qp|` whenever that is larger, and to the elastic weight in
-//! elastic iterations; the first normal iteration after an elastic phase starts it again from
-//! `penalty_init`. When no step length down to `min_step` is accepted, the QP is solved once
+//! `1.1 max |lambda_qp|` whenever that is larger, and to the elastic weight in elastic
+//! iterations; the first normal iteration after an elastic phase starts it again from its
+//! initial `10`. When no step length down to `1e-6` is accepted, the QP is solved once
 //! more to a 1000 times tighter tolerance (by a second solver instance, set up at its first
 //! use; the tolerance is not taken below `1e-12`) and the line search repeated: near a
 //! solution the residuals of an inexact QP, weighted by the penalty, can outweigh the predicted
@@ -27,8 +27,9 @@
 //! where clipping removed the curvature of the barrier rows, the QP's steps are otherwise
 //! too long, and the line search cuts them to a few percent for dozens of iterations.
 //!
-//! If a QP is infeasible (or the QP solver fails), the elastic QP of [`crate::qp`] is solved
-//! instead; its weight grows tenfold per elastic iteration. While the violation exceeds the
+//! If a QP is infeasible (or the QP solver fails), the elastic QP (the constraints relaxed by
+//! elastic variables with an l1 penalty) is solved instead; its weight starts at `1e3` and
+//! grows tenfold per elastic iteration up to `1e8`. While the violation exceeds the
 //! feasibility tolerance, an elastic iteration counts as having reached a (local) minimiser
 //! of the violation when
 //! - the first-order conditions of `min theta` within the bounds hold to `1e-5` with the

@@ -6,6 +6,9 @@ use crate::nlp::Nlp;
 use crate::qp::{QpBackend, QpStatus};
 use crate::status::SolveResult;
 
+/// Smallest step length tried before the line search gives up.
+const MIN_STEP: f64 = 1e-6;
+
 impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// Backtracking on the l1 merit `f + nu * theta` along `d` (with a second-order
     /// correction of a rejected full step); returns the accepted step length, with the trial
@@ -55,7 +58,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 }
             }
             alpha *= st.backtrack;
-            if alpha < st.min_step {
+            if alpha < MIN_STEP {
                 return None;
             }
         }

@@ -42,6 +42,6 @@ pub use settings::{
     HessianMode, Multistart, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder,
 };
 pub use solver::{OcpSolver, SetupError};
-pub use sqp::{ShapeError, SqpSolver};
+pub use sqp::{Iterate, ShapeError, SqpSolver};
 pub use status::{InputError, KktResiduals, SolveResult, SolveStatus};
 pub use transcription::{ModelError, OcpNlp};

@@ -22,7 +22,7 @@ use crate::diagnostics::{Constraint, ConstraintSide, SoftPenalty, Violation};
 use crate::model::{ModelLayout, OcpModel};
 use crate::nlp::Nlp;
 use crate::settings::{SettingsError, SqpSettings};
-use crate::sqp::{inf_violation, ShapeError, SqpSolver};
+use crate::sqp::{inf_violation, Iterate, ShapeError, SqpSolver};
 use crate::status::{InputError, SolveResult};
 use crate::transcription::{ModelError, OcpNlp};
 use std::time::Duration;
@@ -224,6 +224,25 @@ impl<M: OcpModel> OcpSolver<M> {
     /// A zero budget; the settings are then unchanged.
     pub fn set_max_time(&mut self, budget: Option<Duration>) -> Result<(), SettingsError> {
         self.sqp.set_max_time(budget)
+    }
+    /// A zeroed [`Iterate`] of this solver's sizes, to keep plans in (see
+    /// [`SqpSolver::new_iterate`]).
+    pub fn new_iterate(&self) -> Iterate {
+        self.sqp.new_iterate()
+    }
+    /// Copies the current iterate (primal point and every multiplier) into `into`.
+    ///
+    /// # Errors
+    /// `into` was made for another solver's sizes; it is left unchanged.
+    pub fn save_iterate(&self, into: &mut Iterate) -> Result<(), InputError> {
+        self.sqp.save_iterate(into)
+    }
+    /// Makes a saved iterate the warm start of the next solve.
+    ///
+    /// # Errors
+    /// `from` was made for another solver's sizes; nothing is changed.
+    pub fn restore_iterate(&mut self, from: &Iterate) -> Result<(), InputError> {
+        self.sqp.restore_iterate(from)
     }
     /// Forgets the iterate: the next solve starts cold.
     pub fn reset_warm_start(&mut self) {

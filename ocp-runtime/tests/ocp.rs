@@ -848,3 +848,34 @@ fn a_violated_bound_is_named_as_the_spec_wrote_it() {
         "bound `ay >= -a_max` at stage 4, violated by 5.000e-1"
     );
 }
+
+/// The same through an [`Iterate`]: saved, moved away from, restored, and converged at once;
+/// an iterate of another model's sizes is refused and changes nothing.
+#[test]
+fn an_iterate_saves_and_restores_the_solver_whole() {
+    let kind = Kind::Ours;
+    let mut s = solver(kind, SqpSettings::default());
+    scene(&mut s, kind, [0.0, 0.0, 0.5, 0.0]);
+    assert_eq!(s.solve().status, SolveStatus::Solved);
+    let mut plan = s.new_iterate();
+    s.save_iterate(&mut plan).unwrap();
+    assert_eq!(plan.primal(), s.primal());
+    scene(&mut s, kind, [0.5, 1.0, 0.0, -0.5]);
+    assert!(s.solve().status.is_ok());
+    assert_ne!(plan.primal(), s.primal());
+    scene(&mut s, kind, [0.0, 0.0, 0.5, 0.0]);
+    s.restore_iterate(&plan).unwrap();
+    let r = s.solve();
+    assert_eq!(
+        (r.status, r.sqp_iterations),
+        (SolveStatus::Solved, 0),
+        "{r:?}"
+    );
+    let other = solver(Kind::Dc, SqpSettings::default()).new_iterate();
+    let before = s.primal().to_vec();
+    assert!(matches!(
+        s.restore_iterate(&other),
+        Err(InputError::WrongLength { .. })
+    ));
+    assert_eq!(s.primal(), &before[..]);
+}

@@ -19,7 +19,7 @@ use crate::controller::{Action, BrakeReason, Controller, Decision, Observation};
 pub use crate::escape::turn_toward;
 use crate::escape::Escape;
 use crate::prediction::predict;
-use ocp_runtime::{OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings, Violation};
+use ocp_runtime::{Iterate, OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings, Violation};
 use std::time::{Duration, Instant};
 
 /// How a robot model maps observations to the model's state and inputs to actions.
@@ -85,7 +85,7 @@ pub struct MpcController<M: OcpModel> {
     /// multipliers, bound multipliers) kept while the others are tried, and the constraint
     /// values of the objective's evaluation.
     escape_u: Vec<f64>,
-    best: Plan,
+    best: Iterate,
     constraints: Vec<f64>,
     /// The time budget of one control step (the settings' [`SqpSettings::max_time`]): the
     /// first solve has all of it, the stall escape what is left.
@@ -96,30 +96,6 @@ pub struct MpcController<M: OcpModel> {
     /// Whether the last applied plan's exact penalty was exact (see
     /// [`Controller::penalty_exact`]).
     last_penalty_exact: Option<bool>,
-}
-
-/// A stored iterate of the solver.
-struct Plan {
-    z: Vec<f64>,
-    lam: Vec<f64>,
-    mul: Vec<f64>,
-    muu: Vec<f64>,
-}
-
-impl Plan {
-    fn save<M: OcpModel>(&mut self, s: &OcpSolver<M>) {
-        self.z.copy_from_slice(s.primal());
-        self.lam.copy_from_slice(s.multipliers());
-        self.mul.copy_from_slice(s.lower_bound_multipliers());
-        self.muu.copy_from_slice(s.upper_bound_multipliers());
-    }
-
-    /// Restores the plan; restoring the solver's own finite vectors cannot fail, and if it
-    /// did the caller counts the step as a failure.
-    fn restore<M: OcpModel>(&self, s: &mut OcpSolver<M>) -> bool {
-        s.set_warm_start(&self.z, Some(&self.lam)).is_ok()
-            && s.set_bound_multipliers(&self.mul, &self.muu).is_ok()
-    }
 }
 
 /// Why a controller could not be set up.
@@ -191,7 +167,8 @@ impl<M: OcpModel> MpcController<M> {
         };
         let solver =
             OcpSolver::new(model, settings).map_err(|e| SetupError::Solver(e.to_string()))?;
-        let (n, m) = (solver.num_variables(), solver.num_constraints());
+        let m = solver.num_constraints();
+        let best = solver.new_iterate();
         Ok(MpcController {
             name: name.into(),
             robot,
@@ -205,12 +182,7 @@ impl<M: OcpModel> MpcController<M> {
             warm: false,
             escape,
             escape_u: vec![0.0; layout.horizon * layout.nu()],
-            best: Plan {
-                z: vec![0.0; n],
-                lam: vec![0.0; m],
-                mul: vec![0.0; n],
-                muu: vec![0.0; n],
-            },
+            best,
             constraints: vec![0.0; m],
             budget: settings.max_time,
             last_violation: None,
@@ -353,10 +325,13 @@ impl<M: OcpModel> MpcController<M> {
         obs: &Observation<'_>,
         start: Instant,
     ) -> bool {
-        self.best.save(&self.solver);
+        if self.solver.save_iterate(&mut self.best).is_err() {
+            // Cannot happen (the iterate was made by this solver); the stalled plan stays.
+            return true;
+        }
         let mut best = self
             .solver
-            .evaluate(&self.best.z, &mut self.constraints)
+            .evaluate(self.best.primal(), &mut self.constraints)
             .unwrap_or(f64::INFINITY);
         // A candidate must be lower by a relative margin; anything usable beats a non-finite
         // objective.
@@ -389,13 +364,14 @@ impl<M: OcpModel> MpcController<M> {
                 continue;
             }
             let r = self.solver.solve();
-            best_is_last = self.usable(&r) && better(r.objective, best);
+            best_is_last = self.usable(&r)
+                && better(r.objective, best)
+                && self.solver.save_iterate(&mut self.best).is_ok();
             if best_is_last {
                 best = r.objective;
-                self.best.save(&self.solver);
             }
         }
-        best_is_last || self.best.restore(&mut self.solver)
+        best_is_last || self.solver.restore_iterate(&self.best).is_ok()
     }
 
     /// One control step up to the plan: load the observation, check the current state, solve

@@ -1,5 +1,4 @@
-//! Saved iterates: the best feasible iterate of a solve, returned when a limit stops the solve
-//! elsewhere, and the storage the multistart keeps its verdict's iterate in.
+//! The best feasible iterate of a solve, returned when a limit stops the solve elsewhere.
 //!
 //! A solve stopped by the iteration or time limit leaves its last iterate, and a caller that
 //! applies only feasible points (real-time MPC) must then discard it if it is infeasible. An
@@ -10,49 +9,15 @@
 //! ends the solve at an infeasible one, returns that iterate instead; the status stays the
 //! limit's, with the residuals of the point returned.
 
+use super::Iterate;
 use super::SqpSolver;
 use crate::nlp::Nlp;
 use crate::qp::QpBackend;
 use crate::status::SolveResult;
 
-/// A copy of one iterate: primal point and multipliers (constraints, lower and upper bounds).
-pub(super) struct SavedIterate {
-    z: Vec<f64>,
-    lam: Vec<f64>,
-    mul: Vec<f64>,
-    muu: Vec<f64>,
-}
-
-impl SavedIterate {
-    pub(super) fn new(n: usize, m: usize, nl: usize, nu: usize) -> Self {
-        SavedIterate {
-            z: vec![0.0; n],
-            lam: vec![0.0; m],
-            mul: vec![0.0; nl],
-            muu: vec![0.0; nu],
-        }
-    }
-
-    /// Copies the iterate `(z, lam, mul, muu)` in.
-    pub(super) fn save(&mut self, z: &[f64], lam: &[f64], mul: &[f64], muu: &[f64]) {
-        self.z.copy_from_slice(z);
-        self.lam.copy_from_slice(lam);
-        self.mul.copy_from_slice(mul);
-        self.muu.copy_from_slice(muu);
-    }
-
-    /// Copies the saved iterate out into `(z, lam, mul, muu)`.
-    pub(super) fn restore(&self, z: &mut [f64], lam: &mut [f64], mul: &mut [f64], muu: &mut [f64]) {
-        z.copy_from_slice(&self.z);
-        lam.copy_from_slice(&self.lam);
-        mul.copy_from_slice(&self.mul);
-        muu.copy_from_slice(&self.muu);
-    }
-}
-
 /// The best feasible iterate of the current start and its objective.
 pub(super) struct BestFeasible {
-    iterate: SavedIterate,
+    iterate: Iterate,
     /// Objective of the stored point; `INFINITY` while nothing is stored.
     f: f64,
 }
@@ -60,7 +25,7 @@ pub(super) struct BestFeasible {
 impl BestFeasible {
     pub(super) fn new(n: usize, m: usize, nl: usize, nu: usize) -> Self {
         BestFeasible {
-            iterate: SavedIterate::new(n, m, nl, nu),
+            iterate: Iterate::new(n, m, nl, nu),
             f: f64::INFINITY,
         }
     }

@@ -79,12 +79,14 @@ use thiserror::Error;
 
 mod best;
 mod infeasibility;
+mod iterate;
 mod iteration;
 mod kkt;
 mod multistart;
 mod step;
 
-use best::{BestFeasible, SavedIterate};
+use best::BestFeasible;
+pub use iterate::Iterate;
 use kkt::all_finite;
 pub use kkt::{inf_violation, kkt_residuals, l1_violation};
 
@@ -129,9 +131,9 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     r: Vec<f64>,
     bs: Vec<f64>,
     /// The iterate of an `Infeasible` verdict, kept while the multistart runs.
-    keep: SavedIterate,
+    keep: Iterate,
     /// The iterate each start began from (left by a diverging solve).
-    start: SavedIterate,
+    start: Iterate,
     /// The feasible iterate with the lowest objective in the current start (see `best`).
     best: BestFeasible,
     f: f64,
@@ -198,8 +200,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             zeros: vec![0.0; m],
             r: vec![0.0; n],
             bs: vec![0.0; m + nl + nu],
-            keep: SavedIterate::new(n, m, nl, nu),
-            start: SavedIterate::new(n, m, nl, nu),
+            keep: Iterate::new(n, m, nl, nu),
+            start: Iterate::new(n, m, nl, nu),
             best: BestFeasible::new(n, m, nl, nu),
             f: f64::INFINITY,
             warm: false,

@@ -618,7 +618,8 @@ fn a_nan_in_the_initial_guess_is_invalid_input_bounded_or_not() {
     // Bounded variable: a projection onto the bounds would silently replace the NaN.
     let mut nlp = hs71();
     nlp.x0[2] = f64::NAN;
-    let r = SqpSolver::new(nlp, settings()).unwrap().solve();
+    let mut s = SqpSolver::new(nlp, settings()).unwrap();
+    let r = s.solve();
     assert_eq!(r.status, SolveStatus::InvalidInput, "{r:?}");
     assert_eq!(
         r.input_error,
@@ -628,6 +629,8 @@ fn a_nan_in_the_initial_guess_is_invalid_input_bounded_or_not() {
         })
     );
     assert!(!r.feasible);
+    // Nothing of the refused guess is left in the iterate.
+    assert!(s.primal().iter().all(|v| v.is_finite()), "{:?}", s.primal());
     // Unbounded variable.
     let mut nlp = unbounded_below([1.0, 0.0]);
     nlp.x0[1] = f64::INFINITY;
@@ -656,8 +659,9 @@ fn a_nan_put_into_the_warm_start_is_invalid_input() {
             index: 0
         })
     );
-    // A cold start solves again.
-    s.reset_warm_start();
+    // The refused warm start is dropped: no NaN is left, and the next solve starts cold.
+    assert!(s.primal().iter().all(|v| v.is_finite()), "{:?}", s.primal());
+    assert!(!s.is_warm());
     assert_eq!(s.solve().status, SolveStatus::Solved);
 }
 

@@ -205,25 +205,34 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         if let Some(e) = self.check_bounds() {
             return Err(e);
         }
-        let what = if self.warm {
-            "warm start"
-        } else {
-            self.nlp.initial_guess(&mut self.z);
+        if !self.warm {
+            // Into the scratch point first: a refused guess leaves the iterate as it was.
+            self.nlp.initial_guess(&mut self.zt);
+            if let Some(index) = self.zt.iter().position(|v| !v.is_finite()) {
+                let what = "initial guess";
+                return Err(InputError::NonFinite { what, index });
+            }
+            self.z.copy_from_slice(&self.zt);
             self.lam.fill(0.0);
             self.mul.fill(0.0);
             self.muu.fill(0.0);
-            "initial guess"
-        };
-        // A NaN would vanish in the projection (`f64::max` drops it), so it is refused here.
-        if let Some(index) = self.z.iter().position(|v| !v.is_finite()) {
-            return Err(InputError::NonFinite { what, index });
         }
+        // A NaN would vanish in the projection (`f64::max` drops it), so it is refused here;
+        // a refused warm start is dropped, and the iterate zeroed, so that none leaks out.
         let multipliers = self.lam.iter().chain(&self.mul).chain(&self.muu);
-        if let Some(index) = multipliers.into_iter().position(|v| !v.is_finite()) {
-            return Err(InputError::NonFinite {
-                what: "warm-start multipliers",
-                index,
-            });
+        let refused = match self.z.iter().position(|v| !v.is_finite()) {
+            Some(index) => Some(("warm start", index)),
+            None => multipliers
+                .into_iter()
+                .position(|v| !v.is_finite())
+                .map(|index| ("warm-start multipliers", index)),
+        };
+        if let Some((what, index)) = refused {
+            self.warm = false;
+            for v in [&mut self.z, &mut self.lam, &mut self.mul, &mut self.muu] {
+                v.fill(0.0);
+            }
+            return Err(InputError::NonFinite { what, index });
         }
         self.project();
         self.best.clear();

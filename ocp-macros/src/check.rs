@@ -12,6 +12,7 @@ use crate::items::{bound, safety};
 use crate::keyword::Keyword;
 use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
 use crate::names::{constant, did_you_mean};
+use crate::ode;
 use crate::parse::{Block, Decl, Header, Section, Spec, Stmt};
 use quote::ToTokens;
 use syn::{BinOp, Expr, Ident};
@@ -92,8 +93,14 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         }
     }
     for r in Keyword::REQUIRED {
-        if !seen.contains(&r) {
-            cx.error(&header.name, format!("missing required section `{r}`"));
+        match r.alternative() {
+            _ if seen.contains(&r) => {}
+            Some(a) if seen.contains(&a) => {}
+            Some(a) => cx.error(
+                &header.name,
+                format!("missing required section `{r}` (or `{a}` with an `integrator`)"),
+            ),
+            None => cx.error(&header.name, format!("missing required section `{r}`")),
         }
     }
     let find = |kind: Keyword| {
@@ -102,7 +109,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
             .find(|s| s.unique_key().is_some_and(|k| k.kind == kind))
     };
     let horizon = match find(Keyword::Horizon) {
-        Some(Section::Horizon(_, e)) => match int_literal(e) {
+        Some(Section::Setting(_, e)) => match int_literal(e) {
             Some(n) if n >= 1 => n as usize,
             _ => {
                 cx.error(e, "the horizon must be an integer literal >= 1");
@@ -120,10 +127,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         context,
         what: what.to_string(),
     };
-    let dynamics = match find(Keyword::Dynamics) {
-        Some(Section::Block(_, b)) => dynamics(&cx, &mut g, scope(Context::Stage, ""), b, &decls),
-        _ => None,
-    };
+    let dynamics = step_map(&cx, &mut g, &mut diff, &sections, &decls);
     let zero = g.constant(0.0);
     let stage_cost = match find(Keyword::StageCost) {
         Some(Section::Block(key, b)) => {
@@ -386,13 +390,75 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
     d
 }
 
-fn dynamics(
+/// The discrete map `x+`: the `dynamics` block as written, or the `ode` block expanded by the
+/// `integrator` setting; `None` when it is missing or has errors (reported).
+fn step_map(
+    cx: &Ctxt,
+    g: &mut Graph,
+    diff: &mut Diff,
+    sections: &[Section],
+    decls: &Decls,
+) -> Option<Vec<Id>> {
+    let block = |kind: Keyword| {
+        sections.iter().find_map(|s| match s {
+            Section::Block(k, b) if k.kind == kind => Some((k, b)),
+            _ => None,
+        })
+    };
+    let integrator = sections.iter().find_map(|s| match s {
+        Section::Setting(k, e) if k.kind == Keyword::Integrator => Some((k, e)),
+        _ => None,
+    });
+    let scope = || Scope {
+        syms: &decls.syms,
+        lets: Vec::new(),
+        context: Context::Stage,
+        what: String::new(),
+    };
+    let (written, ode) = (block(Keyword::Dynamics), block(Keyword::Ode));
+    if let (Some(_), Some((key, _))) = (written, ode) {
+        cx.error(
+            key,
+            "`ode` and `dynamics` are both given; a spec has one of them (`dynamics` for the \
+             discrete map, `ode` with an `integrator` for time derivatives)",
+        );
+    }
+    if let Some((_, b)) = written {
+        if let (None, Some((key, _))) = (ode, integrator) {
+            cx.error(
+                key,
+                "`integrator` applies to `ode`; a `dynamics` block is already the discrete map",
+            );
+        }
+        return state_rows(cx, g, scope(), b, decls, Keyword::Dynamics);
+    }
+    let (key, b) = ode?;
+    let f = state_rows(cx, g, scope(), b, decls, Keyword::Ode);
+    let Some((_, e)) = integrator else {
+        return cx.none(
+            key,
+            "`ode` needs an integrator and its time step: add `integrator = rk4(dt);` with `dt` \
+             the step length (a parameter)",
+        );
+    };
+    let it = ode::integrator(cx, g, diff, &scope(), e);
+    Some(ode::discretise(g, &f?, &it?))
+}
+
+/// One right-hand side per state from a `dynamics` block (the next state) or an `ode` block
+/// (the time derivative), with `let` bindings; `kind` names the block in messages.
+fn state_rows(
     cx: &Ctxt,
     g: &mut Graph,
     mut sc: Scope<'_>,
     b: &Block,
     decls: &Decls,
+    kind: Keyword,
 ) -> Option<Vec<Id>> {
+    let noun = match kind {
+        Keyword::Ode => "derivative",
+        _ => "dynamics",
+    };
     let mut next: Vec<Option<Id>> = vec![None; decls.states.len()];
     let mut assigned = vec![false; decls.states.len()];
     let mut ok = true;
@@ -417,14 +483,14 @@ fn dynamics(
                 match decls.syms.get(&target.to_string()) {
                     Some(Sym::State(i)) => {
                         if assigned[*i] {
-                            cx.error(target, format!("duplicate dynamics for state `{target}`"));
+                            cx.error(target, format!("duplicate {noun} for state `{target}`"));
                         }
                         assigned[*i] = true;
                         next[*i] = value;
                     }
                     Some(_) => cx.error(
                         target,
-                        format!("`{target}` is not a state; `dynamics` assigns states only"),
+                        format!("`{target}` is not a state; `{kind}` assigns states only"),
                     ),
                     None => {
                         let hint = did_you_mean(
@@ -445,7 +511,7 @@ fn dynamics(
         if !assigned[i] {
             cx.error(
                 &decls.state_idents[i],
-                format!("missing dynamics for state `{s}` (no `{s} = ..;` in `dynamics`)"),
+                format!("missing {noun} for state `{s}` (no `{s} = ..;` in `{kind}`)"),
             );
             ok = false;
         }

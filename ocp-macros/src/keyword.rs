@@ -23,6 +23,10 @@ pub enum Keyword {
     Obstacles,
     /// `dynamics { .. }`
     Dynamics,
+    /// `ode { .. }`
+    Ode,
+    /// `integrator = method(step);`
+    Integrator,
     /// `stage_cost { .. }`
     StageCost,
     /// `terminal_cost { .. }`
@@ -45,7 +49,7 @@ pub enum Keyword {
 
 impl Keyword {
     /// Every keyword, in the order the grammar documents them.
-    pub const ALL: [Keyword; 16] = [
+    pub const ALL: [Keyword; 18] = [
         Keyword::Horizon,
         Keyword::States,
         Keyword::Inputs,
@@ -53,6 +57,8 @@ impl Keyword {
         Keyword::StageParams,
         Keyword::Obstacles,
         Keyword::Dynamics,
+        Keyword::Ode,
+        Keyword::Integrator,
         Keyword::StageCost,
         Keyword::TerminalCost,
         Keyword::Bounds,
@@ -64,7 +70,7 @@ impl Keyword {
         Keyword::Gcbf,
     ];
 
-    /// The sections a spec must have.
+    /// The sections a spec must have (`dynamics` or its [`alternative`](Keyword::alternative)).
     pub const REQUIRED: [Keyword; 5] = [
         Keyword::Horizon,
         Keyword::States,
@@ -83,6 +89,8 @@ impl Keyword {
             Keyword::StageParams => "stage_params",
             Keyword::Obstacles => "obstacles",
             Keyword::Dynamics => "dynamics",
+            Keyword::Ode => "ode",
+            Keyword::Integrator => "integrator",
             Keyword::StageCost => "stage_cost",
             Keyword::TerminalCost => "terminal_cost",
             Keyword::Bounds => "bounds",
@@ -92,6 +100,15 @@ impl Keyword {
             Keyword::Dcbf => "dcbf",
             Keyword::SoftDcbf => "soft_dcbf",
             Keyword::Gcbf => "gcbf",
+        }
+    }
+
+    /// The section that may stand in for a required one: `ode` (with an `integrator`) for
+    /// `dynamics`.
+    pub fn alternative(self) -> Option<Keyword> {
+        match self {
+            Keyword::Dynamics => Some(Keyword::Ode),
+            _ => None,
         }
     }
 

@@ -51,9 +51,9 @@
 //! # Grammar
 //!
 //! After the struct line (outer attributes such as doc comments are forwarded to the struct),
-//! sections come in any order. `horizon`, `states`, `inputs`, `dynamics` and `stage_cost` are
-//! required; the others are optional (an absent terminal cost is `0`, an absent `path` has no
-//! rows, and so on).
+//! sections come in any order. `horizon`, `states`, `inputs`, `dynamics` (or `ode` with an
+//! `integrator`) and `stage_cost` are required; the others are optional (an absent terminal cost
+//! is `0`, an absent `path` has no rows, and so on).
 //!
 //! - `horizon = N;` an integer literal `>= 1`.
 //! - `states { .. }`, `inputs { .. }`: scalar names. `params { .. }`, `stage_params { .. }`:
@@ -63,6 +63,25 @@
 //!   only inside barriers.
 //! - `dynamics { .. }`: `let name = expr;` bindings and one `state = expr;` per state. All
 //!   right-hand sides read the current stage (assignments are simultaneous).
+//! - `ode { .. }` instead of `dynamics`, for continuous-time models: the same form, with each
+//!   right-hand side the time derivative of its state (`px = vx; vx = ax / m;`), and with it
+//!   `integrator = method(step);` or `integrator = method(step, substeps = n);`. The methods are
+//!   `euler` (`x+ = x + h f(x)`) and `rk4` (`k1 = f(x)`, `k2 = f(x + h/2 k1)`,
+//!   `k3 = f(x + h/2 k2)`, `k4 = f(x + h k3)`, `x+ = x + h/6 (k1 + 2 k2 + 2 k3 + k4)`), applied
+//!   `n` times (an integer literal from 1 to 100, default 1) with `h = step / n`, the input and
+//!   parameters held over the step. The step is the stage length: an expression of parameters,
+//!   stage parameters and constants (`dt`, `tf / 20.0`; a constant must be positive). The
+//!   expansion is symbolic, so `StageFn::Dynamics` is the discrete map itself: its derivatives,
+//!   Hessians and the relative degrees of barriers are those of the expanded steps (the code and
+//!   its compile time grow linearly with `n`).
+//!
+//!   ```text
+//!   ode {
+//!       th = w;
+//!       w = (tq - b * w) / (m * l * l) - g / l * th.sin();
+//!   }
+//!   integrator = rk4(dt, substeps = 2);
+//!   ```
 //! - `stage_cost { .. }`, `terminal_cost { .. }`, `barrier name { .. }`: `let` bindings followed
 //!   by one expression without `;`. The terminal cost must not read inputs; a barrier must not
 //!   read inputs and must depend on a state; obstacle fields are read only in barriers.
@@ -118,7 +137,10 @@
 //! dynamics (at the state's declaration in `states { .. }`), barriers that read inputs, do not
 //! depend on the state, or never reach the input through the dynamics, unknown barriers and
 //! wrong arities in safety lines, a terminal cost reading an input, a bad horizon, obstacle
-//! fields outside barriers, and relative degrees above the horizon. On error the struct is
+//! fields outside barriers, relative degrees above the horizon, and for `ode`: both `ode` and
+//! `dynamics` given, a state without a derivative, a missing `integrator` or time step, an
+//! unknown method (with a suggestion), a sub-step count that is not an integer literal from 1 to
+//! 100, a time step reading a state or an input, and an `integrator` beside `dynamics`. On error the struct is
 //! still emitted (with a stub impl) so that uses elsewhere do not produce follow-up errors.
 //!
 //! A cause is reported once per name, at its first occurrence, with the number of occurrences
@@ -135,7 +157,10 @@
 //! With `D_1` the states of `x_{t+1}` depending structurally on `u_t` and `D_{j+1}` the states
 //! of `x_{t+j+1}` depending on a state in `D_j`, a barrier's degree is the least `j` for which it
 //! reads a state in `D_j` (exact discretisation of a double integrator: 1; forward Euler: 2;
-//! unicycle: 1).
+//! unicycle: 1). For `ode` it is read off the expanded map: a double integrator integrated by
+//! `rk4` has degree 1 like its exact discretisation, by one `euler` step 2 like forward Euler,
+//! and by `euler` with `substeps = 2` or more 1 (the second sub-step carries the new velocity
+//! into the position).
 //!
 //! [`FnInfo`]: https://docs.rs/ocp-runtime
 #![warn(missing_docs)]
@@ -153,6 +178,7 @@ mod items;
 mod keyword;
 mod lower;
 mod names;
+mod ode;
 mod parse;
 
 /// Declares an optimal-control problem (grammar documented in the crate docs).

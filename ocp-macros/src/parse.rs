@@ -52,13 +52,14 @@ pub struct Block {
 
 /// One top-level section. Every variant keeps its keyword for spans.
 pub enum Section {
-    /// `horizon = 10;`
-    Horizon(Key, Expr),
+    /// `horizon = 10;`, `integrator = rk4(dt);`
+    Setting(Key, Expr),
     /// `states { .. }`, `inputs { .. }`, `params { .. }`, `stage_params { .. }`.
     Names(Key, Vec<Decl>),
     /// `obstacles[M] { fields }`.
     Obstacles(Key, Expr, Vec<Ident>),
-    /// `dynamics { .. }`, `stage_cost { .. }`, `terminal_cost { .. }`, `path { .. }`.
+    /// `dynamics { .. }`, `ode { .. }`, `stage_cost { .. }`, `terminal_cost { .. }`,
+    /// `path { .. }`.
     Block(Key, Block),
     /// `bounds { name: range, .. }`.
     Bounds(Key, Vec<(Ident, Expr)>),
@@ -73,7 +74,7 @@ impl Section {
     /// lines).
     pub fn unique_key(&self) -> Option<&Key> {
         match self {
-            Section::Horizon(k, _)
+            Section::Setting(k, _)
             | Section::Names(k, _)
             | Section::Obstacles(k, ..)
             | Section::Block(k, _)
@@ -165,11 +166,11 @@ impl Parse for Section {
         };
         let key = Key { kind, ident };
         let section = match kind {
-            Keyword::Horizon => {
+            Keyword::Horizon | Keyword::Integrator => {
                 input.parse::<Token![=]>()?;
                 let e: Expr = input.parse()?;
                 input.parse::<Token![;]>()?;
-                Section::Horizon(key, e)
+                Section::Setting(key, e)
             }
             Keyword::States | Keyword::Inputs | Keyword::Params | Keyword::StageParams => {
                 let content;
@@ -186,9 +187,11 @@ impl Parse for Section {
                 let list = Punctuated::<Ident, Token![,]>::parse_terminated(&content)?;
                 Section::Obstacles(key, count, list.into_iter().collect())
             }
-            Keyword::Dynamics | Keyword::StageCost | Keyword::TerminalCost | Keyword::Path => {
-                Section::Block(key, braced_block(input)?)
-            }
+            Keyword::Dynamics
+            | Keyword::Ode
+            | Keyword::StageCost
+            | Keyword::TerminalCost
+            | Keyword::Path => Section::Block(key, braced_block(input)?),
             Keyword::Bounds => {
                 let content;
                 braced!(content in input);

@@ -79,7 +79,7 @@ fn args<'a>(x: &'a [f64], u: &'a [f64], pt: &'a Point) -> StageArgs<'a> {
 
 #[allow(clippy::needless_range_loop)]
 /// AD oracle at one point: values, dense Jacobian, dense weighted Hessian (full matrix).
-fn ad(oracle: Oracle, pt: &Point, w: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+pub fn ad(oracle: Oracle, pt: &Point, w: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let z0: Vec<f64> = pt.x.iter().chain(&pt.u).copied().collect();
     let n = z0.len();
     let c = |v: &Vec<f64>| -> Vec<H> { v.iter().map(|&a| H::from_re(a)).collect() };

@@ -1,7 +1,8 @@
 //! Continuous-time dynamics: `ode { .. }` with an `integrator` against integration steps
 //! written out by hand in plain Rust (values to 1e-14, Jacobians and weighted Hessians against
 //! forward-mode AD of the hand-written step and finite differences of the model), and the
-//! relative degrees of the expanded maps against the discrete forms of the same model.
+//! relative degrees of the expanded maps against the discrete forms of the same model, and a
+//! solve whose plan follows the hand-written steps.
 
 mod common;
 mod specs;
@@ -9,6 +10,7 @@ mod specs;
 use common::{ad, check_fn, close, uniform, Oracle, Point, H};
 use num_dual::DualNum;
 use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
+use ocp_runtime::{OcpSolver, SqpSettings};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use specs::{DiEuler, DiOurs};
@@ -432,4 +434,39 @@ fn relative_degrees_come_from_the_expanded_map() {
     // The cart position and the pendulum angle: degree 1 through RK4 and Euler sub-steps.
     assert_eq!(degrees(&CartPoleRk4), [1]);
     assert_eq!(degrees(&PendulumEuler), [1]);
+}
+
+#[test]
+fn the_solver_runs_on_an_expanded_map() {
+    let mut s = OcpSolver::new(PendulumRk4, SqpSettings::default()).expect("solver");
+    let p = [1.6, 1.0, 0.8, 0.1, 9.81];
+    s.set_params(&p).unwrap();
+    s.set_initial_state(&[1.0, 0.0]).unwrap();
+    let r = s.solve();
+    assert!(r.status.is_ok(), "{r:?}");
+    // Every stage of the solution is two hand-written RK4 sub-steps of the previous one.
+    for k in 0..PendulumRk4::HORIZON {
+        let z = [s.state(k), s.input(k)].concat();
+        let next = pendulum_rk4_step(&z, &p);
+        for (i, (got, want)) in s.state(k + 1).iter().zip(&next).enumerate() {
+            assert!(
+                (got - want).abs() < 1e-6,
+                "x_{}[{i}]: {got} vs {want}",
+                k + 1
+            );
+        }
+    }
+    // Its cost, summed by hand, is the reported one and below that of free swinging.
+    let n = PendulumRk4::HORIZON;
+    let cost: f64 = (0..n)
+        .map(|k| s.state(k)[0].powi(2) + s.input(k)[0].powi(2))
+        .sum();
+    assert!(close(r.objective, cost, 1e-9), "{} vs {cost}", r.objective);
+    let mut x = vec![1.0, 0.0];
+    let mut free = 0.0;
+    for _ in 0..n {
+        free += x[0] * x[0];
+        x = pendulum_rk4_step(&[x[0], x[1], 0.0], &p);
+    }
+    assert!(cost < free, "{cost} vs {free} without input");
 }

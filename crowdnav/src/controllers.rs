@@ -112,13 +112,10 @@ impl fmt::Display for ControllerKind {
     }
 }
 
-/// Checks that `gamma` lies in (0, 1].
+/// Checks that `gamma` lies in (0, 1] (`registry::check_gamma`), reporting it in the command
+/// line's words.
 pub fn check_gamma(gamma: f64) -> Result<f64, ControllerError> {
-    if gamma > 0.0 && gamma <= 1.0 {
-        Ok(gamma)
-    } else {
-        Err(ControllerError::BadGamma(gamma))
-    }
+    registry::check_gamma(gamma).map_err(|_| ControllerError::BadGamma(gamma))
 }
 
 #[cfg(test)]

@@ -236,7 +236,8 @@ pub fn tuning(
     let mut t = base_tuning(robot);
     match (kind.uses_gamma(), gamma) {
         (false, None) => t.push(("margin", DC_MARGIN)),
-        (true, Some(g)) if g > 0.0 && g <= 1.0 => {
+        (true, Some(g)) => {
+            let g = check_gamma(g)?;
             t.push(("gamma", g));
             if matches!(kind, Kind::ScmpcCbf | Kind::Ours) {
                 t.push(("alpha", ALPHA));
@@ -246,9 +247,45 @@ pub fn tuning(
             }
         }
         (false, Some(_)) => return Err(RegistryError::GammaNotUsed(kind)),
-        _ => return Err(RegistryError::BadGamma(gamma)),
+        (true, None) => return Err(RegistryError::BadGamma(None)),
     }
     Ok(t)
+}
+
+/// Checks a CBF decay rate: `gamma` must lie in (0, 1] ([`ParamRange::DecayRate`], the one
+/// definition of the range that the tuning, the overrides and the command line share).
+pub fn check_gamma(gamma: f64) -> Result<f64, RegistryError> {
+    if ParamRange::DecayRate.contains(gamma, None) {
+        Ok(gamma)
+    } else {
+        Err(RegistryError::BadGamma(Some(gamma)))
+    }
+}
+
+/// An operation on the compiled `ocp!` model of one controller, generic over the model's type;
+/// [`with_model`] runs it with the model of a robot and kind.
+pub trait ModelOp {
+    /// What the operation returns.
+    type Output;
+    /// Runs the operation on `model`.
+    fn apply<M: OcpModel + Default + Send + 'static>(self, model: M) -> Self::Output;
+}
+
+/// Runs `op` on the model of controller `kind` for `robot`: the one place that maps a robot
+/// and kind to the model it is compiled from.
+pub fn with_model<Op: ModelOp>(robot: Robot, kind: Kind, op: Op) -> Op::Output {
+    use crate::double_integrator as di;
+    use crate::unicycle as uni;
+    match (robot, kind) {
+        (Robot::DoubleIntegrator, Kind::MpcDc) => op.apply(di::DiMpcDc),
+        (Robot::DoubleIntegrator, Kind::MpcDcbf) => op.apply(di::DiMpcDcbf),
+        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => op.apply(di::DiScmpcCbf),
+        (Robot::DoubleIntegrator, Kind::Ours) => op.apply(di::DiOurs),
+        (Robot::Unicycle, Kind::MpcDc) => op.apply(uni::UniMpcDc),
+        (Robot::Unicycle, Kind::MpcDcbf) => op.apply(uni::UniMpcDcbf),
+        (Robot::Unicycle, Kind::ScmpcCbf) => op.apply(uni::UniScmpcCbf),
+        (Robot::Unicycle, Kind::Ours) => op.apply(uni::UniOurs),
+    }
 }
 
 /// The wall-clock budget of one control step of every MPC controller: half the 0.2 s control
@@ -387,8 +424,6 @@ pub fn build_tuned(
     overrides: &[(String, f64)],
     settings: SqpSettings,
 ) -> Result<Box<dyn Controller>, RegistryError> {
-    use crate::double_integrator as di;
-    use crate::unicycle as uni;
     let (t, spread) = apply_overrides(tuning(robot, kind, gamma)?, overrides)?;
     let map = match robot {
         Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
@@ -401,16 +436,7 @@ pub fn build_tuned(
         tuning: &t,
         spread,
     };
-    match (robot, kind) {
-        (Robot::DoubleIntegrator, Kind::MpcDc) => setup.boxed(di::DiMpcDc),
-        (Robot::DoubleIntegrator, Kind::MpcDcbf) => setup.boxed(di::DiMpcDcbf),
-        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => setup.boxed(di::DiScmpcCbf),
-        (Robot::DoubleIntegrator, Kind::Ours) => setup.boxed(di::DiOurs),
-        (Robot::Unicycle, Kind::MpcDc) => setup.boxed(uni::UniMpcDc),
-        (Robot::Unicycle, Kind::MpcDcbf) => setup.boxed(uni::UniMpcDcbf),
-        (Robot::Unicycle, Kind::ScmpcCbf) => setup.boxed(uni::UniScmpcCbf),
-        (Robot::Unicycle, Kind::Ours) => setup.boxed(uni::UniOurs),
-    }
+    with_model(robot, kind, setup)
 }
 
 /// Everything a controller is built from, but its model.
@@ -422,11 +448,10 @@ struct Setup<'a> {
     spread: f64,
 }
 
-impl Setup<'_> {
-    fn boxed<M: OcpModel + Send + 'static>(
-        self,
-        model: M,
-    ) -> Result<Box<dyn Controller>, RegistryError> {
+impl ModelOp for Setup<'_> {
+    type Output = Result<Box<dyn Controller>, RegistryError>;
+
+    fn apply<M: OcpModel + Default + Send + 'static>(self, model: M) -> Self::Output {
         MpcController::new(self.name, self.map, model, self.settings, self.tuning)
             .and_then(|c| c.with_prediction_spread(self.spread))
             .map(|c| Box::new(c) as Box<dyn Controller>)
@@ -478,6 +503,42 @@ mod tests {
                 },
                 base
             );
+        }
+    }
+
+    #[test]
+    fn gamma_must_lie_in_the_unit_interval() {
+        assert_eq!(check_gamma(1.0), Ok(1.0));
+        assert_eq!(check_gamma(0.08), Ok(0.08));
+        for bad in [0.0, -0.1, 1.000001, f64::NAN, f64::INFINITY] {
+            assert!(
+                matches!(check_gamma(bad), Err(RegistryError::BadGamma(Some(_)))),
+                "{bad}"
+            );
+            let t = tuning(Robot::DoubleIntegrator, Kind::Ours, Some(bad));
+            assert!(matches!(t, Err(RegistryError::BadGamma(Some(_)))), "{bad}");
+        }
+        assert_eq!(
+            tuning(Robot::Unicycle, Kind::MpcDcbf, None),
+            Err(RegistryError::BadGamma(None))
+        );
+    }
+
+    #[test]
+    fn every_robot_and_kind_has_its_own_model() {
+        struct Name;
+        impl ModelOp for Name {
+            type Output = (&'static str, usize);
+            fn apply<M: OcpModel + Default + Send + 'static>(self, m: M) -> Self::Output {
+                (m.layout().name, m.layout().nx())
+            }
+        }
+        let names = ["MpcDc", "MpcDcbf", "ScmpcCbf", "Ours"];
+        for (kind, name) in Kind::ALL.into_iter().zip(names) {
+            let (di, di_nx) = with_model(Robot::DoubleIntegrator, kind, Name);
+            assert_eq!((di, di_nx), (format!("Di{name}").as_str(), 4));
+            let (uni, uni_nx) = with_model(Robot::Unicycle, kind, Name);
+            assert_eq!((uni, uni_nx), (format!("Uni{name}").as_str(), 3));
         }
     }
 

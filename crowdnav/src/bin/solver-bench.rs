@@ -30,10 +30,8 @@ use crowdnav::env::{Env, EnvConfig};
 use crowdnav::scenario::Phase;
 use ocp_runtime::{Nlp, OcpModel, OcpNlp, OcpSolver, SolveStatus, SqpMode, SqpSettings};
 use problems::controller::{Action, Observation};
-use problems::double_integrator::{DiMpcDc, DiMpcDcbf, DiOurs, DiScmpcCbf};
 use problems::prediction;
-use problems::registry::{self, Kind, Robot};
-use problems::unicycle::{UniMpcDc, UniMpcDcbf, UniOurs, UniScmpcCbf};
+use problems::registry::{self, Kind, ModelOp, Robot};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -289,6 +287,22 @@ fn closed_loop<M: OcpModel + Default>(
     out
 }
 
+/// The closed-loop episodes of one controller ([`closed_loop`]), run on its model.
+struct ClosedLoop {
+    robot: Robot,
+    kind: Kind,
+    gamma: f64,
+    cases: u32,
+}
+
+impl ModelOp for ClosedLoop {
+    type Output = Vec<Instance>;
+
+    fn apply<M: OcpModel + Default + Send + 'static>(self, _: M) -> Vec<Instance> {
+        closed_loop::<M>(self.robot, self.kind, self.gamma, self.cases)
+    }
+}
+
 /// The two timed solvers of one model (full SQP and RTI, closed-loop settings otherwise).
 struct Timed<M: OcpModel> {
     sqp: OcpSolver<M>,
@@ -307,6 +321,29 @@ impl<M: OcpModel + Default> Timed<M> {
             sqp: OcpSolver::new(M::default(), full).expect("solver"),
             rti: OcpSolver::new(M::default(), rti).expect("solver"),
         }
+    }
+}
+
+/// Timed replays of the instances of one model, whichever it is.
+trait Replay {
+    /// Replays the instances `idx` of `all` once in both modes ([`replay`]).
+    fn replay(&mut self, all: &[Instance], idx: &[usize], sqp: &mut [Timing], rti: &mut [Timing]);
+}
+
+impl<M: OcpModel + Default> Replay for Timed<M> {
+    fn replay(&mut self, all: &[Instance], idx: &[usize], sqp: &mut [Timing], rti: &mut [Timing]) {
+        replay(self, all, idx, sqp, rti);
+    }
+}
+
+/// The timed solvers of controller `kind` ([`Timed::new`]), on its model.
+struct NewTimed(Kind);
+
+impl ModelOp for NewTimed {
+    type Output = Box<dyn Replay>;
+
+    fn apply<M: OcpModel + Default + Send + 'static>(self, _: M) -> Box<dyn Replay> {
+        Box::new(Timed::<M>::new(self.0))
     }
 }
 
@@ -393,21 +430,13 @@ fn main() {
     let mut all: Vec<Instance> = Vec::new();
     for robot in robots {
         for kind in Kind::ALL {
-            let (g, c) = (args.gamma, args.cases);
-            let v = match (robot, kind) {
-                (Robot::DoubleIntegrator, Kind::MpcDc) => closed_loop::<DiMpcDc>(robot, kind, g, c),
-                (Robot::DoubleIntegrator, Kind::MpcDcbf) => {
-                    closed_loop::<DiMpcDcbf>(robot, kind, g, c)
-                }
-                (Robot::DoubleIntegrator, Kind::ScmpcCbf) => {
-                    closed_loop::<DiScmpcCbf>(robot, kind, g, c)
-                }
-                (Robot::DoubleIntegrator, Kind::Ours) => closed_loop::<DiOurs>(robot, kind, g, c),
-                (Robot::Unicycle, Kind::MpcDc) => closed_loop::<UniMpcDc>(robot, kind, g, c),
-                (Robot::Unicycle, Kind::MpcDcbf) => closed_loop::<UniMpcDcbf>(robot, kind, g, c),
-                (Robot::Unicycle, Kind::ScmpcCbf) => closed_loop::<UniScmpcCbf>(robot, kind, g, c),
-                (Robot::Unicycle, Kind::Ours) => closed_loop::<UniOurs>(robot, kind, g, c),
+            let run = ClosedLoop {
+                robot,
+                kind,
+                gamma: args.gamma,
+                cases: args.cases,
             };
+            let v = registry::with_model(robot, kind, run);
             eprintln!(
                 "closed loop {} {}: {} instances",
                 robot_name(robot),
@@ -431,32 +460,17 @@ fn main() {
         .iter()
         .map(|s| (0..all.len()).filter(|&i| all[i].spec == *s).collect())
         .collect();
-    let mut di = (
-        Timed::<DiMpcDc>::new(Kind::MpcDc),
-        Timed::<DiMpcDcbf>::new(Kind::MpcDcbf),
-        Timed::<DiScmpcCbf>::new(Kind::ScmpcCbf),
-        Timed::<DiOurs>::new(Kind::Ours),
-    );
-    let mut uni = (
-        Timed::<UniMpcDc>::new(Kind::MpcDc),
-        Timed::<UniMpcDcbf>::new(Kind::MpcDcbf),
-        Timed::<UniScmpcCbf>::new(Kind::ScmpcCbf),
-        Timed::<UniOurs>::new(Kind::Ours),
-    );
+    // One pair of timed solvers per spec met, on the model of its first instance.
+    let mut timed: Vec<Box<dyn Replay>> = by_spec
+        .iter()
+        .map(|idx| {
+            let first = &all[idx[0]];
+            registry::with_model(first.robot, first.kind, NewTimed(first.kind))
+        })
+        .collect();
     for rep in 0..args.repeat {
-        for (spec, idx) in specs.iter().zip(&by_spec) {
-            let (a, s, r) = (&all[..], &mut sqp[..], &mut rti[..]);
-            match *spec {
-                "di_dc" => replay(&mut di.0, a, idx, s, r),
-                "di_dcbf" => replay(&mut di.1, a, idx, s, r),
-                "di_scmpc" => replay(&mut di.2, a, idx, s, r),
-                "di_ours" => replay(&mut di.3, a, idx, s, r),
-                "uni_dc" => replay(&mut uni.0, a, idx, s, r),
-                "uni_dcbf" => replay(&mut uni.1, a, idx, s, r),
-                "uni_scmpc" => replay(&mut uni.2, a, idx, s, r),
-                "uni_ours" => replay(&mut uni.3, a, idx, s, r),
-                other => unreachable!("spec {other}"),
-            }
+        for (t, idx) in timed.iter_mut().zip(&by_spec) {
+            t.replay(&all, idx, &mut sqp, &mut rti);
         }
         eprintln!("replay {}/{} done", rep + 1, args.repeat);
     }

@@ -2,10 +2,10 @@
 //! that replays every controller's episode in one case side by side.
 
 use crate::cli::{AnimateArgs, CliError};
-use crate::commands::{plan_case_all, run_case_all};
 use crate::env::Env;
 use crate::output;
 use crate::plot::{row_title, scene};
+use crate::runs::{plan_case_all, run_case_all};
 use crate::svg::{escape, HUMAN_COLORS, ROBOT_COLOR};
 use serde::Serialize;
 use std::path::Path;

@@ -20,6 +20,7 @@ pub mod raster;
 pub mod report;
 pub mod rng;
 pub mod robot;
+pub mod runs;
 pub mod scenario;
 pub mod svg;
 pub mod table;

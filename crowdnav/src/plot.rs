@@ -2,9 +2,9 @@
 //! written as SVG and rasterised to PNG.
 
 use crate::cli::{CliError, PlotArgs};
-use crate::commands::{plan_case_all, run_case_all};
 use crate::env::Env;
 use crate::output;
+use crate::runs::{plan_case_all, run_case_all};
 use crate::svg::{self, Panel, Scene};
 use crate::table::Row;
 

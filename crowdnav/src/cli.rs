@@ -3,6 +3,7 @@
 use crate::controllers::{check_gamma, ControllerKind};
 use crate::env::EnvConfig;
 use crate::scenario::{Crossing, Phase, ScenarioConfig};
+use crate::shard::Shard;
 use crate::table::DEFAULT_GAMMAS;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use ocp_runtime::{Multistart, SqpMode, SqpSettings};
@@ -49,8 +50,11 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the paper's table rows over the test cases; write cases.jsonl and summary.csv.
+    /// Run the paper's table rows over the test cases; write cases.jsonl, summary.csv and
+    /// settings.json (or, with --shard K/N, one share of the episodes for `merge`).
     Table(TableArgs),
+    /// Merge the shards of a table (`table --shard K/N`, every K of 1..=N) into the table.
+    Merge(MergeArgs),
     /// Run one episode and print its outcome.
     Run(RunArgs),
     /// Draw every controller's trajectory for one case (SVG and PNG).
@@ -231,6 +235,22 @@ pub struct TableArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Run only shard K of N (K in 1..=N): of the table's episodes, numbered row by row with
+    /// cases ascending, every N-th from the K-th; write shard.json and episodes.jsonl for
+    /// `crowdnav merge` (default directory: results/table-<robot>-shard-K-of-N).
+    #[arg(long, value_name = "K/N", value_parser = Shard::parse)]
+    pub shard: Option<Shard>,
+}
+
+/// `crowdnav merge`.
+#[derive(Debug, Clone, Args)]
+pub struct MergeArgs {
+    /// The directories of the shards (`table --shard K/N`), each K of 1..=N once.
+    #[arg(required = true, value_name = "DIR")]
+    pub shards: Vec<PathBuf>,
+    /// Output directory of the merged table.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// `crowdnav compare`.

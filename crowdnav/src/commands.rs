@@ -1,13 +1,15 @@
 //! The `crowdnav` subcommands.
 
-use crate::cli::{self, CliError, Command, CompareArgs, RunArgs, TableArgs};
+use crate::cli::{self, CliError, Command, CompareArgs, MergeArgs, RunArgs, TableArgs};
 use crate::controllers::ControllerKind;
 use crate::output;
 use crate::report;
 use crate::runs::{run_config, run_error};
-use crate::table;
+use crate::settings::{self, TableSettings};
+use crate::shard;
+use crate::table::{self, RunConfig};
 use clap::ValueEnum;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 fn io_error(what: &str, path: &Path, e: std::io::Error) -> CliError {
@@ -18,6 +20,7 @@ fn io_error(what: &str, path: &Path, e: std::io::Error) -> CliError {
 pub fn dispatch(command: Command) -> Result<(), CliError> {
     match command {
         Command::Table(a) => table_cmd(&a),
+        Command::Merge(a) => merge_cmd(&a),
         Command::Run(a) => run_cmd(&a),
         Command::Plot(a) => crate::plot::plot_cmd(&a),
         Command::Animate(a) => crate::animate::animate_cmd(&a),
@@ -45,7 +48,51 @@ fn overrides_text(overrides: &[(String, f64)]) -> String {
     format!("; tuning {}", items.join(", "))
 }
 
-fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
+/// A checked `table` command: everything it runs and where it writes.
+struct TablePlan {
+    config: RunConfig,
+    rows: Vec<table::Row>,
+    cases: u32,
+    jobs: usize,
+    out: PathBuf,
+    settings: TableSettings,
+}
+
+/// The name of a command-line value (`double-integrator`, `sqp`).
+fn value_name<T: ValueEnum>(value: T) -> String {
+    value
+        .to_possible_value()
+        .map_or_else(String::new, |v| v.get_name().to_owned())
+}
+
+/// What `settings.json` and a shard's `shard.json` record of a `table` command.
+fn table_settings(
+    a: &TableArgs,
+    config: &RunConfig,
+    rows: &[table::Row],
+    cases: u32,
+) -> TableSettings {
+    TableSettings {
+        crowdnav: settings::VERSION.to_string(),
+        robot: value_name(a.env.robot),
+        phase: value_name(a.env.phase),
+        crossing: value_name(a.env.crossing),
+        humans: config.env.scenario.human_num as u32,
+        randomize_attributes: config.env.scenario.randomize_attributes,
+        visible: config.env.robot_visible,
+        time_step: config.env.time_step,
+        time_limit: config.env.time_limit,
+        solver: value_name(a.env.solver),
+        multistart: value_name(a.env.multistart),
+        overrides: TableSettings::override_settings(&config.overrides),
+        rows: TableSettings::row_settings(rows),
+        cases,
+    }
+}
+
+/// Checks every argument of `table` and builds every controller once, before anything runs or
+/// is written.
+fn plan_table(a: &TableArgs) -> Result<TablePlan, CliError> {
     let config = run_config(&a.env)?;
     let kinds = cli::controllers(a.controllers.as_deref(), config.robot)?;
     let gammas = table_gammas(a)?;
@@ -64,37 +111,120 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
     };
     let rows = table::rows(&kinds, &gammas);
     table::check_run(&config, &rows, cases).map_err(run_error)?;
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("results").join(format!("table-{}", a.env.robot.slug())));
-    output::prepare_dir(&out).map_err(|e| io_error("to output directory", &out, e))?;
-    output::mark_incomplete(&out).map_err(|e| io_error("to output directory", &out, e))?;
+    let out = a.out.clone().unwrap_or_else(|| {
+        let name = match a.shard {
+            None => format!("table-{}", a.env.robot.slug()),
+            Some(s) => format!(
+                "table-{}-shard-{}-of-{}",
+                a.env.robot.slug(),
+                s.index(),
+                s.count()
+            ),
+        };
+        Path::new("results").join(name)
+    });
+    let settings = table_settings(a, &config, &rows, cases);
+    Ok(TablePlan {
+        config,
+        rows,
+        cases,
+        jobs,
+        out,
+        settings,
+    })
+}
 
+/// Creates `dir` and its [`output::INCOMPLETE`] marker.
+fn start_dir(dir: &Path) -> Result<(), CliError> {
+    output::prepare_dir(dir).map_err(|e| io_error("to output directory", dir, e))?;
+    output::mark_incomplete(dir).map_err(|e| io_error("to output directory", dir, e))
+}
+
+/// Writes `files` into `dir` and removes its [`output::INCOMPLETE`] marker.
+fn finish_dir(dir: &Path, files: Vec<(&'static str, Vec<u8>)>) -> Result<(), CliError> {
+    let files: Vec<(PathBuf, Vec<u8>)> = files
+        .into_iter()
+        .map(|(name, data)| (dir.join(name), data))
+        .collect();
+    output::write_all_atomic(&files).map_err(|e| io_error("results to", dir, e))?;
+    output::mark_complete(dir).map_err(|e| io_error("to output directory", dir, e))
+}
+
+fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
+    let p = plan_table(a)?;
+    start_dir(&p.out)?;
     let start = Instant::now();
-    let results =
-        table::run_table(&config, &rows, cases, jobs, !a.no_progress).map_err(run_error)?;
+    let progress = !a.no_progress;
+    let (done, files, table_text) = match a.shard {
+        None => {
+            let results = table::run_table(&p.config, &p.rows, p.cases, p.jobs, progress)
+                .map_err(run_error)?;
+            let files = report::table_files(&p.settings, &results);
+            let text = format!("{} rows x {} cases", p.rows.len(), p.cases);
+            (text, files, report::format_table(&results))
+        }
+        Some(s) => {
+            let items = s.share(&table::work_items(p.rows.len(), p.cases));
+            let episodes = table::run_items(&p.config, &p.rows, p.cases, &items, p.jobs, progress)
+                .map_err(run_error)?;
+            let text = format!(
+                "shard {s}: {} of the {} episodes of {} rows x {} cases",
+                episodes.len(),
+                p.rows.len() * p.cases as usize,
+                p.rows.len(),
+                p.cases
+            );
+            (
+                text,
+                shard::shard_files(s, &p.settings, &episodes),
+                String::new(),
+            )
+        }
+    };
     let wall = start.elapsed().as_secs_f64();
-
-    let jsonl = report::cases_jsonl(&results, config.env.time_limit);
-    let csv = report::summary_csv(&results);
-    output::write_all_atomic(&[
-        (out.join("cases.jsonl"), jsonl.into_bytes()),
-        (out.join("summary.csv"), csv.into_bytes()),
-    ])
-    .map_err(|e| io_error("results to", &out, e))?;
-    output::mark_complete(&out).map_err(|e| io_error("to output directory", &out, e))?;
-
-    print!("{}", report::format_table(&results));
+    let names: Vec<&str> = files.iter().map(|(name, _)| *name).collect();
+    finish_dir(&p.out, files)?;
+    print!("{table_text}");
     println!(
-        "{} rows x {cases} cases in {wall:.3} s with {jobs} jobs, MPC solver {}{}; wrote {}/cases.jsonl and summary.csv",
-        rows.len(),
-        a.env
-            .solver
-            .to_possible_value()
-            .map_or_else(String::new, |v| v.get_name().to_owned()),
-        overrides_text(&config.overrides),
-        out.display()
+        "{done} in {wall:.3} s with {} jobs, MPC solver {}{}; wrote {} in {}",
+        p.jobs,
+        value_name(a.env.solver),
+        overrides_text(&p.config.overrides),
+        names.join(", "),
+        p.out.display()
+    );
+    Ok(())
+}
+
+/// Whether `a` and `b` name the same existing directory.
+fn same_dir(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+fn merge_cmd(a: &MergeArgs) -> Result<(), CliError> {
+    if let Some(dir) = a.shards.iter().find(|d| same_dir(d, &a.out)) {
+        return Err(CliError::input(format!(
+            "--out {} is the shard directory {}: merge into a directory of its own",
+            a.out.display(),
+            dir.display()
+        )));
+    }
+    let merged = shard::merge(&a.shards).map_err(|e| CliError::input(e.to_string()))?;
+    start_dir(&a.out)?;
+    let files = report::table_files(&merged.settings, &merged.results);
+    let names: Vec<&str> = files.iter().map(|(name, _)| *name).collect();
+    finish_dir(&a.out, files)?;
+    print!("{}", report::format_table(&merged.results));
+    println!(
+        "{} rows x {} cases merged from {} shards; wrote {} in {}",
+        merged.results.len(),
+        merged.settings.cases,
+        merged.shards,
+        names.join(", "),
+        a.out.display()
     );
     Ok(())
 }

@@ -2,10 +2,10 @@
 
 use crate::env::{Env, Outcome};
 use problems::controller::Controller;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// How an episode ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum EpisodeOutcome {
     /// The robot reached its goal.
@@ -86,18 +86,65 @@ pub struct EpisodeResult {
 }
 
 impl EpisodeResult {
+    /// What a table keeps of the episode.
+    pub fn stats(&self) -> EpisodeStats {
+        EpisodeStats {
+            outcome: self.outcome,
+            global_time: self.global_time,
+            steps: self.steps,
+            danger_steps: self.danger_steps,
+            failures: self.failures,
+            solve_ms_sum: self.solve_ms.iter().sum::<f64>(),
+            solve_steps: self.solve_ms.len(),
+            solve_ms_max: self.solve_ms.iter().copied().fold(0.0, f64::max),
+            min_dist: self.min_dist,
+        }
+    }
+
     /// Mean solve time per control step (ms), 0 when none was reported.
     pub fn solve_ms_mean(&self) -> f64 {
-        if self.solve_ms.is_empty() {
-            0.0
-        } else {
-            self.solve_ms.iter().sum::<f64>() / self.solve_ms.len() as f64
-        }
+        self.stats().solve_ms_mean()
     }
 
     /// Largest solve time (ms), 0 when none was reported.
     pub fn solve_ms_max(&self) -> f64 {
-        self.solve_ms.iter().copied().fold(0.0, f64::max)
+        self.stats().solve_ms_max
+    }
+}
+
+/// What a table keeps of one episode ([`EpisodeResult::stats`]): its outcome and counts, with
+/// the solve times reduced to their sum, number and largest value, from which every figure of
+/// `cases.jsonl` and `summary.csv` is computed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeStats {
+    /// How it ended.
+    pub outcome: EpisodeOutcome,
+    /// Final `global_time` (s), including the last step.
+    pub global_time: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Steps flagged as dangerous.
+    pub danger_steps: usize,
+    /// Steps where the controller's solver failed.
+    pub failures: usize,
+    /// Sum of the solve times of the steps that reported one (ms), in step order.
+    pub solve_ms_sum: f64,
+    /// Steps that reported a solve time.
+    pub solve_steps: usize,
+    /// Largest solve time (ms), 0 when none was reported.
+    pub solve_ms_max: f64,
+    /// Smallest robot-human clearance seen (m).
+    pub min_dist: f64,
+}
+
+impl EpisodeStats {
+    /// Mean solve time per control step (ms), 0 when none was reported.
+    pub fn solve_ms_mean(&self) -> f64 {
+        if self.solve_steps == 0 {
+            0.0
+        } else {
+            self.solve_ms_sum / self.solve_steps as f64
+        }
     }
 }
 

@@ -22,5 +22,7 @@ pub mod rng;
 pub mod robot;
 pub mod runs;
 pub mod scenario;
+pub mod settings;
+pub mod shard;
 pub mod svg;
 pub mod table;

@@ -1,6 +1,6 @@
 //! Aggregate metrics over a row's episodes, as CrowdNav and the paper report them.
 
-use crate::episode::{EpisodeOutcome, EpisodeResult};
+use crate::episode::{EpisodeOutcome, EpisodeResult, EpisodeStats};
 
 /// Summary of a set of episodes.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,6 +36,11 @@ fn rate(n: usize, d: usize) -> f64 {
 impl Summary {
     /// Summarises `episodes`.
     pub fn of<'a>(episodes: impl IntoIterator<Item = &'a EpisodeResult>) -> Summary {
+        Summary::of_stats(episodes.into_iter().map(EpisodeResult::stats))
+    }
+
+    /// Summarises episodes from what a table keeps of them, in the given order.
+    pub fn of_stats(episodes: impl IntoIterator<Item = EpisodeStats>) -> Summary {
         let mut s = Summary {
             cases: 0,
             successes: 0,
@@ -62,8 +67,8 @@ impl Summary {
             steps += e.steps;
             danger += e.danger_steps;
             failures += e.failures;
-            solve_sum += e.solve_ms.iter().sum::<f64>();
-            solve_n += e.solve_ms.len();
+            solve_sum += e.solve_ms_sum;
+            solve_n += e.solve_steps;
             s.min_dist = s.min_dist.min(e.min_dist);
         }
         if s.successes > 0 {

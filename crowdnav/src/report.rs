@@ -3,6 +3,7 @@
 
 use crate::episode::Snapshot;
 use crate::metrics::Summary;
+use crate::settings::TableSettings;
 use crate::table::{CaseRecord, RowResult};
 use std::fmt::Write;
 
@@ -24,7 +25,7 @@ pub fn format_table(results: &[RowResult]) -> String {
         "Controller", "gamma", "S", "C", "T", "FS", "ST", "TO"
     );
     for r in results {
-        let m = Summary::of(r.episodes.iter().map(|(_, e)| e));
+        let m = Summary::of_stats(r.episodes.iter().map(|(_, e)| *e));
         let has_solver = m.solve_ms_mean.is_some();
         let fs = has_solver.then_some(m.failures_per_episode);
         let _ = writeln!(
@@ -58,6 +59,22 @@ pub fn cases_jsonl(results: &[RowResult], time_limit: f64) -> String {
     s
 }
 
+/// The files of a table's directory, as `table` writes them and `merge` writes them from
+/// shards: `cases.jsonl`, `summary.csv` and `settings.json`.
+pub fn table_files(
+    settings: &TableSettings,
+    results: &[RowResult],
+) -> Vec<(&'static str, Vec<u8>)> {
+    vec![
+        (
+            "cases.jsonl",
+            cases_jsonl(results, settings.time_limit).into_bytes(),
+        ),
+        ("summary.csv", summary_csv(results).into_bytes()),
+        ("settings.json", settings.to_json().into_bytes()),
+    ]
+}
+
 fn csv_num(v: Option<f64>) -> String {
     match v {
         Some(v) if v.is_finite() => format!("{v}"),
@@ -71,7 +88,7 @@ pub fn summary_csv(results: &[RowResult]) -> String {
         "controller,gamma,cases,success,collision,timeout,nav_time,danger_frequency,fs,st_ms,min_dist\n",
     );
     for r in results {
-        let m = Summary::of(r.episodes.iter().map(|(_, e)| e));
+        let m = Summary::of_stats(r.episodes.iter().map(|(_, e)| *e));
         let _ = writeln!(
             s,
             "{},{},{},{},{},{},{},{},{},{},{}",
@@ -115,10 +132,10 @@ pub fn trajectory_csv(trajectory: &[Snapshot]) -> String {
 mod tests {
     use super::*;
     use crate::controllers::ControllerKind;
-    use crate::episode::{EpisodeOutcome, EpisodeResult};
+    use crate::episode::{EpisodeOutcome, EpisodeResult, EpisodeStats};
     use crate::table::Row;
 
-    fn ep(outcome: EpisodeOutcome, t: f64, solve: Vec<f64>) -> EpisodeResult {
+    fn ep(outcome: EpisodeOutcome, t: f64, solve: Vec<f64>) -> EpisodeStats {
         EpisodeResult {
             outcome,
             global_time: t,
@@ -129,6 +146,7 @@ mod tests {
             min_dist: 0.1,
             trajectory: vec![],
         }
+        .stats()
     }
 
     #[test]

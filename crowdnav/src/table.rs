@@ -3,7 +3,7 @@
 
 use crate::controllers::{ControllerError, ControllerKind};
 use crate::env::{Env, EnvConfig, EnvError};
-use crate::episode::{run_episode, EpisodeOutcome, EpisodeResult};
+use crate::episode::{run_episode, EpisodeOutcome, EpisodeResult, EpisodeStats};
 use crate::scenario::Phase;
 use indicatif::{ProgressBar, ProgressStyle};
 use ocp_runtime::SqpSettings;
@@ -115,7 +115,7 @@ pub struct CaseRecord {
 
 impl CaseRecord {
     /// The record of `result`.
-    pub fn new(row: &Row, case: u32, result: &EpisodeResult, time_limit: f64) -> Self {
+    pub fn new(row: &Row, case: u32, result: &EpisodeStats, time_limit: f64) -> Self {
         CaseRecord {
             controller: row.controller.name(),
             gamma: row.gamma,
@@ -129,7 +129,7 @@ impl CaseRecord {
             danger_steps: result.danger_steps,
             failures: result.failures,
             solve_ms_mean: result.solve_ms_mean(),
-            solve_ms_max: result.solve_ms_max(),
+            solve_ms_max: result.solve_ms_max,
             min_dist: result.min_dist,
         }
     }
@@ -141,7 +141,7 @@ pub struct RowResult {
     /// The row.
     pub row: Row,
     /// `(case, result)` in increasing case order.
-    pub episodes: Vec<(u32, EpisodeResult)>,
+    pub episodes: Vec<(u32, EpisodeStats)>,
 }
 
 /// Checks that every row's controller can be built (name, gamma, tuning overrides) and that
@@ -157,6 +157,17 @@ pub fn check_run(config: &RunConfig, rows: &[Row], cases: u32) -> Result<(), Run
     Ok(())
 }
 
+/// One episode of a table: the row's index in the table and the case.
+pub type WorkItem = (usize, u32);
+
+/// Every episode of `rows` rows on cases `0..cases`, row by row, cases ascending: the order
+/// of `cases.jsonl`, and the numbering a shard's share is taken from.
+pub fn work_items(rows: usize, cases: u32) -> Vec<WorkItem> {
+    (0..rows)
+        .flat_map(|r| (0..cases).map(move |c| (r, c)))
+        .collect()
+}
+
 /// Runs every row on cases `0..cases` with `jobs` workers, showing a progress bar when
 /// `progress` is set. The run is checked first ([`check_run`]) so that an unavailable
 /// controller is reported before any work starts.
@@ -167,12 +178,24 @@ pub fn run_table(
     jobs: usize,
     progress: bool,
 ) -> Result<Vec<RowResult>, RunError> {
+    let items = work_items(rows.len(), cases);
+    let done = run_items(config, rows, cases, &items, jobs, progress)?;
+    Ok(group_rows(rows, done))
+}
+
+/// Runs the episodes `items` of the table of `rows` on cases `0..cases` (checked first, as
+/// [`run_table`] does), and returns them with their results in the order of `items`.
+pub fn run_items(
+    config: &RunConfig,
+    rows: &[Row],
+    cases: u32,
+    items: &[WorkItem],
+    jobs: usize,
+    progress: bool,
+) -> Result<Vec<(WorkItem, EpisodeStats)>, RunError> {
     check_run(config, rows, cases)?;
-    let tasks: Vec<(usize, u32)> = (0..rows.len())
-        .flat_map(|r| (0..cases).map(move |c| (r, c)))
-        .collect();
     let bar = if progress {
-        let bar = ProgressBar::new(tasks.len() as u64);
+        let bar = ProgressBar::new(items.len() as u64);
         if let Ok(style) = ProgressStyle::with_template(
             "{elapsed_precise} [{bar:40}] {pos}/{len} episodes ({eta})",
         ) {
@@ -186,29 +209,38 @@ pub fn run_table(
         .num_threads(jobs.max(1))
         .build()
         .map_err(|_| RunError::Pool(jobs))?;
-    let mut done: Vec<(usize, u32, EpisodeResult)> = pool.install(|| {
-        tasks
+    let done = pool.install(|| {
+        items
             .par_iter()
             .map(|&(r, c)| {
                 let result = run_case(config, &rows[r], c, false);
                 bar.inc(1);
-                result.map(|e| (r, c, e))
+                result.map(|e| ((r, c), e.stats()))
             })
             .collect::<Result<Vec<_>, RunError>>()
     })?;
     bar.finish_and_clear();
-    done.sort_by_key(|&(r, c, _)| (r, c));
+    Ok(done)
+}
+
+/// The rows of a table from its episodes `done`, in any order: each row's episodes in
+/// increasing case order. The row indices of `done` are those of `rows`, as [`run_items`]
+/// returns them and the merge of shards checks them.
+pub fn group_rows(rows: &[Row], mut done: Vec<(WorkItem, EpisodeStats)>) -> Vec<RowResult> {
+    done.sort_by_key(|&(item, _)| item);
     let mut out: Vec<RowResult> = rows
         .iter()
         .map(|&row| RowResult {
             row,
-            episodes: Vec::with_capacity(cases as usize),
+            episodes: Vec::new(),
         })
         .collect();
-    for (r, c, e) in done {
-        out[r].episodes.push((c, e));
+    for ((r, c), e) in done {
+        if let Some(row) = out.get_mut(r) {
+            row.episodes.push((c, e));
+        }
     }
-    Ok(out)
+    out
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use ocp_runtime::{Multistart, SqpMode, SqpSettings};
 use problems::registry::{self, Robot};
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// An error for the user: a message and the process exit code.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -149,6 +150,12 @@ pub struct EnvArgs {
     /// brakes (`SqpSettings::multistart`; off in the paper's tables).
     #[arg(long, value_enum, default_value = "off")]
     pub multistart: MultistartArg,
+    /// Wall-clock budget of one MPC control step in milliseconds (0 < MS <= 60000), as a
+    /// robot runs (`registry::SOLVE_BUDGET` is 100): a step whose solve runs out brakes, a
+    /// solver failure. Without it no step has a time limit, and an outcome is the same on
+    /// every machine (the paper's tables).
+    #[arg(long, value_name = "MS", value_parser = parse_budget)]
+    pub budget_ms: Option<f64>,
 }
 
 /// `--multistart`: which solver failures are retried from other rollouts.
@@ -182,6 +189,9 @@ impl EnvArgs {
         };
         SqpSettings {
             multistart,
+            max_time: self
+                .budget_ms
+                .map(|ms| Duration::from_secs_f64(ms / 1000.0)),
             ..registry::settings_for(self.solver.mode())
         }
     }
@@ -515,4 +525,16 @@ pub fn gammas(list: Option<&str>) -> Result<Vec<f64>, CliError> {
 /// Checks one gamma.
 pub fn gamma(g: f64) -> Result<f64, CliError> {
     check_gamma(g).map_err(|e| CliError::input(e.to_string()))
+}
+
+/// `--budget-ms`: a finite number of milliseconds in (0, 60000].
+fn parse_budget(s: &str) -> Result<f64, String> {
+    let ms: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of milliseconds"))?;
+    if ms.is_finite() && ms > 0.0 && ms <= 60_000.0 {
+        Ok(ms)
+    } else {
+        Err(format!("`{s}` is outside (0, 60000] milliseconds"))
+    }
 }

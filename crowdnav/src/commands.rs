@@ -84,6 +84,7 @@ fn table_settings(
         time_limit: config.env.time_limit,
         solver: value_name(a.env.solver),
         multistart: value_name(a.env.multistart),
+        budget_ms: a.env.budget_ms,
         overrides: TableSettings::override_settings(&config.overrides),
         rows: TableSettings::row_settings(rows),
         cases,
@@ -186,9 +187,10 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
     finish_dir(&p.out, files)?;
     print!("{table_text}");
     println!(
-        "{done} in {wall:.3} s with {} jobs, MPC solver {}{}; wrote {} in {}",
+        "{done} in {wall:.3} s with {} jobs, MPC solver {}{}{}; wrote {} in {}",
         p.jobs,
         value_name(a.env.solver),
+        budget_text(a.env.budget_ms),
         overrides_text(&p.config.overrides),
         names.join(", "),
         p.out.display()
@@ -356,4 +358,11 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
     );
     println!("min clearance {:.4} m", e.min_dist);
     Ok(())
+}
+
+/// `", budget 100 ms per step"` for `--budget-ms 100`, empty without a budget.
+fn budget_text(budget_ms: Option<f64>) -> String {
+    budget_ms
+        .map(|ms| format!(", budget {ms} ms per step"))
+        .unwrap_or_default()
 }

@@ -103,6 +103,9 @@ pub struct TableSettings {
     pub solver: String,
     /// `--multistart`.
     pub multistart: String,
+    /// `--budget-ms`: the wall-clock budget of one MPC step, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget_ms: Option<f64>,
     /// `--set`, by name.
     pub overrides: Vec<OverrideSetting>,
     /// The rows, in table order (`--controllers` with `--gammas` or `--set gamma`).
@@ -192,6 +195,7 @@ mod tests {
             time_limit: 25.0,
             solver: "sqp".into(),
             multistart: "off".into(),
+            budget_ms: None,
             overrides: vec![OverrideSetting {
                 name: "a_max".into(),
                 value: 0.1 + 0.2,

@@ -416,6 +416,7 @@ mod tests {
             time_limit: 25.0,
             solver: "sqp".into(),
             multistart: "off".into(),
+            budget_ms: None,
             overrides: vec![OverrideSetting {
                 name: "alpha".into(),
                 value: 150.0,

@@ -288,14 +288,16 @@ pub fn with_model<Op: ModelOp>(robot: Robot, kind: Kind, op: Op) -> Op::Output {
     }
 }
 
-/// The wall-clock budget of one control step of every MPC controller: half the 0.2 s control
-/// period, so that a step that runs out still leaves time to apply the brake. A solve stopped
-/// by it brakes (a solver failure, [`BrakeReason::OutOfTime`](crate::controller::BrakeReason)),
-/// and the stall escape tries no further rollouts once it is spent.
+/// The wall-clock budget of one control step in real time ([`real_time_settings`]): half the
+/// 0.2 s control period, so that a step that runs out still leaves time to apply the brake. A
+/// solve stopped by it brakes (a solver failure,
+/// [`BrakeReason::OutOfTime`](crate::controller::BrakeReason)), and the stall escape tries no
+/// further rollouts once it is spent.
 pub const SOLVE_BUDGET: Duration = Duration::from_millis(100);
 
-/// The SQP settings every paper controller uses: [`SqpSettings::closed_loop`] with the time
-/// budget [`SOLVE_BUDGET`] ([`SqpSettings::real_time`]).
+/// The SQP settings every paper controller uses: [`SqpSettings::closed_loop`], without a
+/// wall-clock budget, so that a table's outcome is the same on every machine (a budget makes
+/// a step's outcome depend on the machine's speed); [`real_time_settings`] adds one.
 ///
 /// Closed-loop settings, not the runtime's defaults: feasibility stays at `1e-6` (the CBF and
 /// bound rows are the safety guarantee), while stationarity, complementarity and the QP
@@ -308,9 +310,15 @@ pub const SOLVE_BUDGET: Duration = Duration::from_millis(100);
 /// guessed active set cannot answer are skipped: an interior-point solve of one costs as much
 /// as the step's own QP (`docs/performance.md`).
 pub fn settings() -> SqpSettings {
+    SqpSettings::closed_loop()
+}
+
+/// [`settings`] with the real-time budget [`SOLVE_BUDGET`] per control step
+/// ([`SqpSettings::real_time`]), as a robot runs them.
+pub fn real_time_settings() -> SqpSettings {
     SqpSettings {
         max_time: Some(SOLVE_BUDGET),
-        ..SqpSettings::closed_loop()
+        ..settings()
     }
 }
 
@@ -465,10 +473,16 @@ mod tests {
 
     #[test]
     fn closed_loop_settings_build_and_differ_from_the_defaults() {
-        // `settings()` falls back to the defaults if its builder rejects a value; this catches
-        // such a silent fallback.
         let s = settings();
         assert!(s.validate().is_ok());
+        assert_eq!(
+            s.max_time, None,
+            "a table's outcome must not depend on the machine"
+        );
+        assert_eq!(
+            real_time_settings(),
+            SqpSettings::real_time(SOLVE_BUDGET).expect("a positive budget")
+        );
         assert_ne!(s, SqpSettings::default());
         assert_eq!(s.qp_max_step_fraction, 0.999);
         assert_eq!(settings_for(SqpMode::Rti).mode, SqpMode::Rti);

@@ -3,12 +3,12 @@
 //! All problems are gathered in one [`Ctxt`] pass. Declarations come first (so names used
 //! before their section still resolve), then every block is lowered and checked.
 
-use crate::checked::{BoundSpec, SafetySpec};
+use crate::checked::{BoundSpec, Field, SafetySpec};
 use crate::ctxt::Ctxt;
 use crate::degree::{relative_degree, DynamicsSparsity};
 use crate::diff::Diff;
 use crate::ir::{Graph, Id, Var};
-use crate::items::{bound, safety};
+use crate::items::{bound, default_value, safety};
 use crate::keyword::Keyword;
 use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
 use crate::names::{constant, did_you_mean};
@@ -34,6 +34,12 @@ pub struct Model {
     pub param_decls: Vec<(String, usize)>,
     /// Declared stage parameter names with their first flattened index.
     pub stage_param_decls: Vec<(String, usize)>,
+    /// Declared parameters, in order, as fields of the emitted parameter struct.
+    pub param_fields: Vec<Field>,
+    /// Declared stage parameters, in order, as fields of the emitted stage parameter struct.
+    pub stage_param_fields: Vec<Field>,
+    /// Obstacle fields as declared.
+    pub obstacle_idents: Vec<Ident>,
     /// Number of obstacles.
     pub obstacles: usize,
     /// Obstacle field names.
@@ -74,8 +80,11 @@ struct Decls {
     stage_params: Vec<String>,
     param_decls: Vec<(String, usize)>,
     stage_param_decls: Vec<(String, usize)>,
+    param_fields: Vec<Field>,
+    stage_param_fields: Vec<Field>,
     obstacles: usize,
     obstacle_fields: Vec<String>,
+    obstacle_idents: Vec<Ident>,
 }
 
 /// Checks and lowers a spec. On error the header comes back for the fallback output.
@@ -257,6 +266,9 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         stage_params: decls.stage_params,
         param_decls: decls.param_decls,
         stage_param_decls: decls.stage_param_decls,
+        param_fields: decls.param_fields,
+        stage_param_fields: decls.stage_param_fields,
+        obstacle_idents: decls.obstacle_idents,
         obstacles: decls.obstacles,
         obstacle_fields: decls.obstacle_fields,
         graph: g,
@@ -289,8 +301,11 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
         stage_params: Vec::new(),
         param_decls: Vec::new(),
         stage_param_decls: Vec::new(),
+        param_fields: Vec::new(),
+        stage_param_fields: Vec::new(),
         obstacles: 0,
         obstacle_fields: Vec::new(),
+        obstacle_idents: Vec::new(),
     };
     let declare = |d: &mut Decls, name: &Ident, sym: Sym| {
         let s = name.to_string();
@@ -316,7 +331,7 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
         match s {
             Section::Names(key, list) => {
                 let kind = key.kind;
-                for Decl { name, len } in list {
+                for Decl { name, len, default } in list {
                     let n = match len {
                         None => None,
                         Some(l) => match l.base10_parse::<usize>() {
@@ -347,9 +362,17 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
                         Keyword::Params => Sym::Param(d.params.len(), n),
                         _ => Sym::StageParam(d.stage_params.len(), n),
                     };
+                    let default = default
+                        .as_ref()
+                        .and_then(|e| declared_default(cx, kind, name, n, e));
                     if !declare(&mut d, name, sym) {
                         continue;
                     }
+                    let field = Field {
+                        ident: name.clone(),
+                        len: n,
+                        default,
+                    };
                     match kind {
                         Keyword::States => {
                             d.states.push(text);
@@ -359,11 +382,13 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
                         Keyword::Params => {
                             d.param_decls.push((text.clone(), d.params.len()));
                             d.params.extend(flat(&text));
+                            d.param_fields.push(field);
                         }
                         _ => {
                             d.stage_param_decls
                                 .push((text.clone(), d.stage_params.len()));
                             d.stage_params.extend(flat(&text));
+                            d.stage_param_fields.push(field);
                         }
                     }
                 }
@@ -377,6 +402,7 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
                     let sym = Sym::Obstacle(d.obstacle_fields.len());
                     if declare(&mut d, f, sym) {
                         d.obstacle_fields.push(f.to_string());
+                        d.obstacle_idents.push(f.clone());
                     }
                 }
             }
@@ -384,6 +410,30 @@ fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
         }
     }
     d
+}
+
+/// The default of declaration `name` (vector length `len`) in section `kind`: only a scalar
+/// in `params` takes one, and it must be a constant.
+fn declared_default(
+    cx: &Ctxt,
+    kind: Keyword,
+    name: &Ident,
+    len: Option<usize>,
+    e: &Expr,
+) -> Option<f64> {
+    if kind != Keyword::Params {
+        return cx.none(
+            e,
+            format!("only `params` take default values; `{name}` is declared in `{kind}`"),
+        );
+    }
+    if len.is_some() {
+        return cx.none(
+            e,
+            format!("`{name}` is a vector; only a scalar parameter takes a default value"),
+        );
+    }
+    default_value(cx, e)
 }
 
 fn dynamics(

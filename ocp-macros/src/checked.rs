@@ -1,4 +1,4 @@
-//! The checked forms of bounds and safety lines: built by `items`, gathered into a `Model` by
+//! The checked forms of declarations, bounds and safety lines: built by `items`, gathered into a `Model` by
 //! `check` and turned into code by `emit`. Kept apart so that those modules depend on this one
 //! rather than on each other.
 
@@ -41,4 +41,14 @@ pub struct BoundSpec {
     pub lower: Option<Scalar>,
     /// Upper side.
     pub upper: Option<Scalar>,
+}
+
+/// A declared parameter, as a field of the emitted parameter struct.
+pub struct Field {
+    /// The name as declared (the field's name).
+    pub ident: syn::Ident,
+    /// Vector length for `name[n]`, `None` for a scalar.
+    pub len: Option<usize>,
+    /// The default value of a scalar parameter declared `name = value`.
+    pub default: Option<f64>,
 }

@@ -17,7 +17,8 @@ struct Func {
     hes: Sparse,
 }
 
-fn lit_f64(v: f64) -> TokenStream {
+/// A float literal with its sign as a separate token (a literal cannot be negative).
+pub fn lit_f64(v: f64) -> TokenStream {
     let l = Literal::f64_suffixed(v.abs());
     if v < 0.0 {
         quote!(-#l)
@@ -138,7 +139,7 @@ fn slots(name: &str, ids: impl Iterator<Item = Id>) -> Vec<(TokenStream, Id)> {
 fn pattern(nrows: usize, ncols: usize, sp: &Sparse) -> TokenStream {
     let rows = sp.iter().map(|e| e.0);
     let cols = sp.iter().map(|e| e.1);
-    quote!(::ocp_runtime::model::Pattern {
+    quote!(::ocp::__private::Pattern {
         nrows: #nrows, ncols: #ncols, rows: &[#(#rows),*], cols: &[#(#cols),*],
     })
 }
@@ -147,11 +148,11 @@ fn scalar(s: Scalar) -> TokenStream {
     match s {
         Scalar::Const(v) => {
             let v = lit_f64(v);
-            quote!(::ocp_runtime::model::Scalar::Const(#v))
+            quote!(::ocp::__private::Scalar::Const(#v))
         }
         Scalar::Param(index, scale) => {
             let scale = lit_f64(scale);
-            quote!(::ocp_runtime::model::Scalar::Param { index: #index, scale: #scale })
+            quote!(::ocp::__private::Scalar::Param { index: #index, scale: #scale })
         }
     }
 }
@@ -167,7 +168,7 @@ fn bounds(list: &[BoundSpec]) -> TokenStream {
             .upper
             .map(scalar)
             .map_or(quote!(None), |s| quote!(Some(#s)));
-        quote!(::ocp_runtime::model::Bound { index: #index, lower: #lo, upper: #hi })
+        quote!(::ocp::__private::Bound { index: #index, lower: #lo, upper: #hi })
     });
     quote!(&[#(#items),*])
 }
@@ -192,16 +193,16 @@ fn layout(m: &Model) -> TokenStream {
             SafetyKind::SoftDcbf(g, p, l2) => {
                 let (g, p) = (scalar(g), scalar(p));
                 let norm = if l2 { quote!(SquaredL2) } else { quote!(L1) };
-                quote!(SoftDcbf { gamma: #g, penalty: #p, norm: ::ocp_runtime::model::SlackNorm::#norm })
+                quote!(SoftDcbf { gamma: #g, penalty: #p, norm: ::ocp::__private::SlackNorm::#norm })
             }
             SafetyKind::Gcbf(e, degree) => {
                 let e = scalar(e);
                 quote!(Gcbf { eta: #e, degree: #degree })
             }
         };
-        quote!(::ocp_runtime::model::Safety { barrier: #barrier, kind: ::ocp_runtime::model::SafetyKind::#kind })
+        quote!(::ocp::__private::Safety { barrier: #barrier, kind: ::ocp::__private::SafetyKind::#kind })
     });
-    quote!(::ocp_runtime::model::ModelLayout {
+    quote!(::ocp::__private::ModelLayout {
         name: #name,
         horizon: #horizon,
         states: &[#(#states),*],
@@ -304,13 +305,13 @@ pub fn emit(m: &mut Model) -> TokenStream {
         let n = m.states.len() + m.inputs.len();
         let jp = pattern(outputs, n, &f.jac);
         let hp = pattern(n, n, &f.hes);
-        quote!(::ocp_runtime::model::FnInfo { name: #name, outputs: #outputs, jacobian: #jp, hessian: #hp })
+        quote!(::ocp::__private::FnInfo { name: #name, outputs: #outputs, jacobian: #jp, hessian: #hp })
     });
     let infos: Vec<TokenStream> = infos.collect();
     let count = funcs.len();
     let arm = |f: &Func, body: TokenStream| {
         let v = &f.variant;
-        quote!(::ocp_runtime::model::StageFn::#v => { #body })
+        quote!(::ocp::__private::StageFn::#v => { #body })
     };
     let value = funcs
         .iter()
@@ -328,13 +329,14 @@ pub fn emit(m: &mut Model) -> TokenStream {
         .map(|f| arm(f, straight(g, &slots("out", f.hes.iter().map(|e| e.2)))));
     let index = funcs.iter().enumerate().map(|(k, f)| {
         let v = &f.variant;
-        quote!(::ocp_runtime::model::StageFn::#v => &INFOS[#k])
+        quote!(::ocp::__private::StageFn::#v => &INFOS[#k])
     });
     let layout = layout(m);
     let consts = consts(m);
     let h = &m.header;
     let (attrs, vis, name) = (&h.attrs, &h.vis, &h.name);
     let n = m.states.len() + m.inputs.len();
+    let values = crate::values::emit(m);
     quote! {
         #(#attrs)*
         #[derive(Clone, Copy, Debug, Default)]
@@ -344,35 +346,37 @@ pub fn emit(m: &mut Model) -> TokenStream {
             #consts
         }
 
+        #values
+
         #[allow(unused_variables, clippy::all)]
-        impl ::ocp_runtime::model::OcpModel for #name {
-            fn layout(&self) -> &'static ::ocp_runtime::model::ModelLayout {
-                static LAYOUT: ::ocp_runtime::model::ModelLayout = #layout;
+        impl ::ocp::__private::OcpModel for #name {
+            fn layout(&self) -> &'static ::ocp::__private::ModelLayout {
+                static LAYOUT: ::ocp::__private::ModelLayout = #layout;
                 &LAYOUT
             }
-            fn info(&self, f: ::ocp_runtime::model::StageFn) -> &'static ::ocp_runtime::model::FnInfo {
-                static INFOS: [::ocp_runtime::model::FnInfo; #count] = [#(#infos),*];
-                static EMPTY: ::ocp_runtime::model::FnInfo = ::ocp_runtime::model::FnInfo {
+            fn info(&self, f: ::ocp::__private::StageFn) -> &'static ::ocp::__private::FnInfo {
+                static INFOS: [::ocp::__private::FnInfo; #count] = [#(#infos),*];
+                static EMPTY: ::ocp::__private::FnInfo = ::ocp::__private::FnInfo {
                     name: "",
                     outputs: 0,
-                    jacobian: ::ocp_runtime::model::Pattern { nrows: 0, ncols: #n, rows: &[], cols: &[] },
-                    hessian: ::ocp_runtime::model::Pattern { nrows: #n, ncols: #n, rows: &[], cols: &[] },
+                    jacobian: ::ocp::__private::Pattern { nrows: 0, ncols: #n, rows: &[], cols: &[] },
+                    hessian: ::ocp::__private::Pattern { nrows: #n, ncols: #n, rows: &[], cols: &[] },
                 };
                 match f {
                     #(#index,)*
                     _ => &EMPTY,
                 }
             }
-            fn value(&self, f: ::ocp_runtime::model::StageFn, a: &::ocp_runtime::model::StageArgs<'_>, out: &mut [f64]) {
+            fn value(&self, f: ::ocp::__private::StageFn, a: &::ocp::__private::StageArgs<'_>, out: &mut [f64]) {
                 match f { #(#value)* _ => {} }
             }
-            fn jacobian(&self, f: ::ocp_runtime::model::StageFn, a: &::ocp_runtime::model::StageArgs<'_>, out: &mut [f64]) {
+            fn jacobian(&self, f: ::ocp::__private::StageFn, a: &::ocp::__private::StageArgs<'_>, out: &mut [f64]) {
                 match f { #(#jac)* _ => {} }
             }
-            fn value_jacobian(&self, f: ::ocp_runtime::model::StageFn, a: &::ocp_runtime::model::StageArgs<'_>, val: &mut [f64], jac: &mut [f64]) {
+            fn value_jacobian(&self, f: ::ocp::__private::StageFn, a: &::ocp::__private::StageArgs<'_>, val: &mut [f64], jac: &mut [f64]) {
                 match f { #(#vj)* _ => {} }
             }
-            fn hessian(&self, f: ::ocp_runtime::model::StageFn, a: &::ocp_runtime::model::StageArgs<'_>, weights: &[f64], out: &mut [f64]) {
+            fn hessian(&self, f: ::ocp::__private::StageFn, a: &::ocp::__private::StageArgs<'_>, weights: &[f64], out: &mut [f64]) {
                 match f { #(#hes)* _ => {} }
             }
         }
@@ -388,12 +392,12 @@ pub fn fallback(header: Option<&crate::parse::Header>, err: syn::Error) -> Token
         #(#attrs)*
         #[derive(Clone, Copy, Debug, Default)]
         #vis struct #name;
-        impl ::ocp_runtime::model::OcpModel for #name {
-            fn layout(&self) -> &'static ::ocp_runtime::model::ModelLayout { ::core::unreachable!() }
-            fn info(&self, _: ::ocp_runtime::model::StageFn) -> &'static ::ocp_runtime::model::FnInfo { ::core::unreachable!() }
-            fn value(&self, _: ::ocp_runtime::model::StageFn, _: &::ocp_runtime::model::StageArgs<'_>, _: &mut [f64]) {}
-            fn jacobian(&self, _: ::ocp_runtime::model::StageFn, _: &::ocp_runtime::model::StageArgs<'_>, _: &mut [f64]) {}
-            fn hessian(&self, _: ::ocp_runtime::model::StageFn, _: &::ocp_runtime::model::StageArgs<'_>, _: &[f64], _: &mut [f64]) {}
+        impl ::ocp::__private::OcpModel for #name {
+            fn layout(&self) -> &'static ::ocp::__private::ModelLayout { ::core::unreachable!() }
+            fn info(&self, _: ::ocp::__private::StageFn) -> &'static ::ocp::__private::FnInfo { ::core::unreachable!() }
+            fn value(&self, _: ::ocp::__private::StageFn, _: &::ocp::__private::StageArgs<'_>, _: &mut [f64]) {}
+            fn jacobian(&self, _: ::ocp::__private::StageFn, _: &::ocp::__private::StageArgs<'_>, _: &mut [f64]) {}
+            fn hessian(&self, _: ::ocp::__private::StageFn, _: &::ocp::__private::StageArgs<'_>, _: &[f64], _: &mut [f64]) {}
         }
         #errors
     }

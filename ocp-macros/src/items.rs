@@ -10,6 +10,9 @@ use syn::{BinOp, Expr, Ident, Lit, RangeLimits, UnOp};
 const SCALAR_FORMS: &str = "expected a constant, or a scalar parameter scaled by a constant \
      (such as `1.5`, `-PI`, `a_max`, `-a_max`, `0.5 * a_max`, `a_max * 0.5`, `a_max / 2.0`)";
 
+const DEFAULT_FORMS: &str = "a default must be a constant: number literals and the built-in \
+     constants combined with `+ - * /` (such as `0.2`, `-1.5`, `PI / 4.0`)";
+
 fn param_index(syms: &Symbols, e: &Expr) -> Option<usize> {
     match e {
         Expr::Path(p) => match syms.get(&p.path.get_ident()?.to_string())? {
@@ -82,6 +85,15 @@ fn combine(op: &BinOp, l: Scalar, r: Scalar) -> Option<Scalar> {
         Const(v) | Param(_, v) => v,
     };
     value.is_finite().then_some(s)
+}
+
+/// The default value of a parameter: constant arithmetic on literals and built-in constants,
+/// finite (a declared name, parameter or not, is not a constant).
+pub fn default_value(cx: &Ctxt, e: &Expr) -> Option<f64> {
+    match scalar_form(&Symbols::new(), e) {
+        Some(Scalar::Const(v)) => Some(v),
+        _ => cx.none(e, DEFAULT_FORMS),
+    }
 }
 
 /// A bound or rate value. When `e` has none of the accepted forms, the names it reads that are

@@ -1,7 +1,7 @@
 //! `ocp!`: declarative optimal-control specs compiled to exact, sparse derivative code.
 //!
 //! The macro takes one spec and emits a unit struct implementing
-//! `ocp_runtime::model::OcpModel`: a static layout, static sparsity patterns, and straight-line
+//! `ocp::model::OcpModel`: a static layout, static sparsity patterns, and straight-line
 //! code for every function's value, Jacobian and weighted Hessian. Derivatives are exact
 //! (symbolic, on a hash-consed DAG shared by all outputs of a function), structurally zero
 //! entries are never stored, and evaluation never allocates.
@@ -9,9 +9,9 @@
 //! # Example
 //!
 //! ```
-//! use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
+//! use ocp::model::{OcpModel, StageArgs, StageFn};
 //!
-//! ocp_macros::ocp! {
+//! ocp::ocp! {
 //!     /// Double integrator, SCMPC-CBF with D-GCBF.
 //!     pub struct DiOurs;
 //!     horizon = 10;
@@ -154,6 +154,7 @@ mod keyword;
 mod lower;
 mod names;
 mod parse;
+mod values;
 
 /// Declares an optimal-control problem (grammar documented in the crate docs).
 #[proc_macro]

@@ -26,12 +26,14 @@ pub struct Spec {
     pub sections: Vec<Section>,
 }
 
-/// One declaration of a name list: `dt` or `goal[2]`.
+/// One declaration of a name list: `dt`, `goal[2]` or `dt = 0.2`.
 pub struct Decl {
     /// The declared name.
     pub name: Ident,
     /// Vector length for `name[n]`.
     pub len: Option<LitInt>,
+    /// The default value after `=`, as written (checked by `check`).
+    pub default: Option<Expr>,
 }
 
 /// A statement of a block.
@@ -104,7 +106,13 @@ impl Parse for Decl {
         } else {
             None
         };
-        Ok(Decl { name, len })
+        let default = if input.peek(Token![=]) {
+            input.parse::<Token![=]>()?;
+            Some(input.parse()?)
+        } else {
+            None
+        };
+        Ok(Decl { name, len, default })
     }
 }
 

@@ -2,7 +2,7 @@
 
 mod specs;
 
-use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
+use ocp::model::{OcpModel, StageArgs, StageFn};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

@@ -2,7 +2,7 @@
 
 mod specs;
 
-use ocp_runtime::model::{OcpModel, SafetyKind, Scalar, SlackNorm};
+use ocp::model::{OcpModel, SafetyKind, Scalar, SlackNorm};
 use specs::{DiEuler, DiOurs, Everything, Uni};
 
 #[test]
@@ -130,7 +130,7 @@ fn layout_declarations() {
         })
     );
     // Rows split by input dependence: 2 input rows, 2 state rows in Everything.
-    use ocp_runtime::model::StageFn;
+    use ocp::model::StageFn;
     assert_eq!(Everything.info(StageFn::Path).outputs, 2);
     assert_eq!(Everything.info(StageFn::StatePath).outputs, 2);
     assert_eq!(DiOurs.info(StageFn::Path).outputs, 0);

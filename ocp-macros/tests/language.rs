@@ -5,11 +5,11 @@ mod common;
 
 use common::{check_fn, uniform, Point, H};
 use num_dual::DualNum;
-use ocp_runtime::model::{Bound, OcpModel, SafetyKind, Scalar, StageFn};
+use ocp::model::{Bound, OcpModel, SafetyKind, Scalar, StageFn};
 use rand::rngs::StdRng;
 use std::f64::consts::{E, PI, TAU};
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// A pendulum written with the built-in constants in every kind of block.
     pub struct Consts;
     horizon = 4;
@@ -30,7 +30,7 @@ ocp_macros::ocp! {
     dcbf(h, PI / 10.0);
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Bound sides and rates in every accepted form: constant arithmetic, and one parameter
     /// scaled by a constant on either side of `*` or divided by a constant.
     pub struct Sides;

@@ -6,7 +6,7 @@ mod specs;
 
 use common::{check_fn, uniform, Oracle, Point, H};
 use num_dual::DualNum;
-use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
+use ocp::model::{OcpModel, StageArgs, StageFn};
 use rand::rngs::StdRng;
 use specs::{DiEuler, DiOurs, Everything, Uni};
 

@@ -4,7 +4,7 @@
 //!
 //! Run: `cargo run --release -p problems --example point_mass_3d`
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// 3-D point mass with ellipsoidal keep-out zones.
     pub struct PointMass3d;
     horizon = 15;

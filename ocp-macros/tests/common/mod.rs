@@ -5,7 +5,7 @@
 #![allow(dead_code)]
 
 use num_dual::HyperDual64;
-use ocp_runtime::model::{OcpModel, Pattern, StageArgs, StageFn};
+use ocp::model::{OcpModel, Pattern, StageArgs, StageFn};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 

@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Double integrator, exact discretisation, SCMPC-CBF with D-GCBF.
     pub struct DiOurs;
     horizon = 10;
@@ -29,7 +29,7 @@ ocp_macros::ocp! {
     gcbf(h, eta);
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Double integrator, forward Euler.
     pub struct DiEuler;
     horizon = 10;
@@ -50,7 +50,7 @@ ocp_macros::ocp! {
     distance(h);
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Unicycle, forward Euler, SCMPC-CBF with D-GCBF.
     pub struct Uni;
     horizon = 10;
@@ -71,7 +71,7 @@ ocp_macros::ocp! {
     gcbf(h, eta, degree = 2);
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Every supported function, vector and stage parameters, both kinds of path rows.
     pub struct Everything;
     horizon = 3;

@@ -1,4 +1,4 @@
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct M;
     horizon = 5;
     states { px, vx }

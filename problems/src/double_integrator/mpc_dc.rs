@@ -1,6 +1,6 @@
 //! Double integrator, MPC-DC (paper eq. 3).
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Double integrator with distance constraints at every stage, safety margin `margin`
     /// (paper eq. 3).
     pub struct DiMpcDc;

@@ -1,6 +1,6 @@
 //! Unicycle, MPC-DC (paper eq. 3).
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Unicycle with distance constraints at every stage, safety margin `margin`
     /// (paper eq. 3).
     pub struct UniMpcDc;

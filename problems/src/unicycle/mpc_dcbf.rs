@@ -1,6 +1,6 @@
 //! Unicycle, MPC-D-CBF (paper eq. 6).
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Unicycle with hard discrete-time dynamic CBF constraints over the horizon
     /// (paper eq. 6).
     pub struct UniMpcDcbf;

@@ -1,6 +1,6 @@
 //! Unicycle, SCMPC-CBF with D-GCBF ("Ours", paper eq. 16).
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Unicycle with softened D-CBF constraints (exact l1 penalty) over the horizon
     /// and a hard single-step D-GCBF (paper eq. 16).
     pub struct UniOurs;

@@ -1,6 +1,6 @@
 //! Unicycle, SCMPC-CBF (paper eq. 13).
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Unicycle with softened D-CBF constraints over the horizon, exact l1 penalty
     /// (paper eq. 13).
     pub struct UniScmpcCbf;

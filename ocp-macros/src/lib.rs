@@ -58,7 +58,10 @@
 //! - `horizon = N;` an integer literal `>= 1`.
 //! - `states { .. }`, `inputs { .. }`: scalar names. `params { .. }`, `stage_params { .. }`:
 //!   names, or vectors `goal[2]` declaring `goal[0]`, `goal[1]` (flattened in the layout as
-//!   `"goal[0]"`, `"goal[1]"`). Every declared name is unique across all lists.
+//!   `"goal[0]"`, `"goal[1]"`). Every declared name is unique across all lists. A scalar in
+//!   `params` may declare a default, `dt = 0.2`: a constant (number literals and built-in
+//!   constants combined with `+ - * /` and unary `-`, finite); a default anywhere else, on a
+//!   vector, or reading a declared name is an error.
 //! - `obstacles[M] { fields }`: `M` obstacles, each with per-stage values `fields`, readable
 //!   only inside barriers.
 //! - `dynamics { .. }`: `let name = expr;` bindings and one `state = expr;` per state. All
@@ -103,7 +106,23 @@
 //!
 //! `struct Name;` (deriving `Clone, Copy, Debug, Default`), inherent constants `NX, NU, NP, NS,
 //! NO, HORIZON, OBSTACLES` and index constants `STATE_<NAME>`, `INPUT_<NAME>`, `PARAM_<NAME>`,
-//! `STAGE_PARAM_<NAME>` (first element of a vector), and the `OcpModel` impl. The functions are
+//! `STAGE_PARAM_<NAME>` (first element of a vector), and the `OcpModel` impl. The emitted code
+//! names the runtime as `::ocp::__private`, so the crate using the macro depends on the `ocp`
+//! facade, which re-exports both.
+//!
+//! Next to the model, with the model's visibility, come the structs that carry its values by
+//! name (deriving `Clone, Copy, Debug, PartialEq`, one public field per declaration in spec
+//! order, `f64` for a scalar and `[f64; K]` for a vector `name[K]`), each with `to_array()`
+//! (the values in layout order) and `apply`, which writes them into an `OcpSolver<Name>`:
+//!
+//! - `NameParams`, always: `apply(&mut solver)` sets the global parameters; it implements
+//!   `Default` when every parameter declares a default.
+//! - `NameStageParams`, when `stage_params` declares a value: `apply(&mut solver, k)` sets
+//!   those of stage `k`.
+//! - `NameObstacle`, when the spec declares obstacles: `apply(&mut solver, k, i)` sets
+//!   obstacle `i` at stage `k`.
+//!
+//! These structs are not emitted after an error. The functions are
 //! `Dynamics` (`nx` outputs), `StageCost`, `TerminalCost`, `Path`, `StatePath` and
 //! `Barrier(b)` (one output each call, for one obstacle). Jacobians have columns `[x; u]`;
 //! Hessians are the lower triangle of `sum_i w_i d2F_i/d(x,u)2`; patterns are sorted by column,

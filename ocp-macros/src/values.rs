@@ -97,7 +97,7 @@ pub fn emit(m: &Model) -> TokenStream {
     let name = &m.header.name;
     let solver = quote!(::ocp::__private::OcpSolver<#name>);
     let error = quote!(::ocp::__private::InputError);
-    let params = format_ident!("{}Params", name);
+    let params = format_ident!("{}Params", name, span = name.span());
     let doc = format!(
         "The global parameters of [`{name}`], one field per parameter of its spec. \
          `Default` is implemented when every parameter declares a default (`dt = 0.2`)."
@@ -115,7 +115,7 @@ pub fn emit(m: &Model) -> TokenStream {
         }
     });
     if !m.stage_param_fields.is_empty() {
-        let ty = format_ident!("{}StageParams", name);
+        let ty = format_ident!("{}StageParams", name, span = name.span());
         let doc = format!(
             "The parameters of [`{name}`] at one stage, one field per stage parameter of its spec."
         );
@@ -133,7 +133,7 @@ pub fn emit(m: &Model) -> TokenStream {
         });
     }
     if m.obstacles > 0 {
-        let ty = format_ident!("{}Obstacle", name);
+        let ty = format_ident!("{}Obstacle", name, span = name.span());
         let doc = format!(
             "One obstacle of [`{name}`] at one stage, one field per obstacle value of its spec."
         );

@@ -38,7 +38,8 @@
 //! assert!((solver.input(0)[0] - 1.0).abs() < 1e-6);
 //! ```
 //!
-//! The grammar of a spec and everything it emits are documented on [`ocp!`]. Every item of
+//! The grammar of a spec and everything it emits are documented in the crate docs of
+//! `ocp-macros`. Every item of
 //! `ocp-runtime` is re-exported here; a user of its general sparse NLP layer alone can depend
 //! on `ocp-runtime` instead.
 #![warn(missing_docs)]

@@ -53,7 +53,10 @@ fn named_struct(m: &Model, ty: &Ident, doc: String, fields: &[Field]) -> TokenSt
         let values = fields
             .iter()
             .map(|f| lit_f64(f.default.unwrap_or_default()));
+        // A default such as `PI / 4.0` is emitted as its value, which clippy would take for an
+        // approximation of the constant.
         quote! {
+            #[allow(clippy::approx_constant)]
             impl ::core::default::Default for #ty {
                 /// Every field at the default declared in the spec.
                 fn default() -> Self {

@@ -74,6 +74,10 @@ pub struct MpcController<M: OcpModel> {
     params: Vec<f64>,
     goal_index: [usize; 2],
     dt_index: usize,
+    /// Where `ox`, `oy` and `orad` sit among the model's obstacle fields.
+    obstacle_slots: [usize; 3],
+    /// One obstacle's values in the model's order.
+    obstacle: Vec<f64>,
     x0: Vec<f64>,
     order: Vec<usize>,
     /// Spread of the predicted humans' discs ([`crate::prediction::predict`]).
@@ -123,6 +127,8 @@ pub enum SetupError {
     MissingParam(&'static str),
     /// The tuning gives a parameter the model does not declare.
     UnknownParam(&'static str),
+    /// The model's obstacles lack a field the prediction writes (`ox`, `oy`, `orad`).
+    MissingObstacleField(&'static str),
     /// The solver refused the model.
     Solver(String),
     /// The prediction spread is negative or not finite.
@@ -134,6 +140,9 @@ impl std::fmt::Display for SetupError {
         match self {
             SetupError::MissingParam(p) => write!(f, "the tuning has no value for parameter `{p}`"),
             SetupError::UnknownParam(p) => write!(f, "the model has no parameter `{p}`"),
+            SetupError::MissingObstacleField(n) => {
+                write!(f, "the model's obstacles have no field `{n}`")
+            }
             SetupError::Solver(e) => write!(f, "solver setup failed: {e}"),
             SetupError::BadSpread(s) => {
                 write!(f, "invalid prediction spread {s}: must be finite and >= 0")
@@ -174,6 +183,14 @@ impl<M: OcpModel> MpcController<M> {
             index("gy").ok_or(SetupError::MissingParam("gy"))?,
         ];
         let dt_index = index("dt").ok_or(SetupError::MissingParam("dt"))?;
+        let field = |n: &'static str| {
+            let fields = layout.obstacle_fields;
+            fields
+                .iter()
+                .position(|f| *f == n)
+                .ok_or(SetupError::MissingObstacleField(n))
+        };
+        let obstacle_slots = [field("ox")?, field("oy")?, field("orad")?];
         let x0 = vec![0.0; layout.nx()];
         let escape = match robot {
             RobotMap::Unicycle => index("w_max")
@@ -193,6 +210,8 @@ impl<M: OcpModel> MpcController<M> {
             params,
             goal_index,
             dt_index,
+            obstacle_slots,
+            obstacle: vec![0.0; layout.no()],
             x0,
             order: Vec::new(),
             spread: 0.0,
@@ -264,7 +283,10 @@ impl<M: OcpModel> MpcController<M> {
                     Some(h) => predict(h, k, obs.time_step, self.spread),
                     None => [1e3, 1e3, 0.0],
                 };
-                if self.solver.set_obstacle(k, i, &o).is_err() {
+                for (&slot, v) in self.obstacle_slots.iter().zip(o) {
+                    self.obstacle[slot] = v;
+                }
+                if self.solver.set_obstacle(k, i, &self.obstacle).is_err() {
                     return Err(BrakeReason::InvalidObservation);
                 }
             }
@@ -471,6 +493,34 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    ocp::ocp! {
+        /// A point whose obstacles name their radius `r`, not `orad`.
+        struct OtherFields;
+        horizon = 2;
+        states { px, py }
+        inputs { vx, vy }
+        params { dt, gx, gy }
+        obstacles[1] { ox, oy, r }
+        dynamics { px = px + dt * vx; py = py + dt * vy; }
+        stage_cost { (px - gx).powi(2) + (py - gy).powi(2) + vx * vx + vy * vy }
+        barrier h { (px - ox).hypot(py - oy) - r }
+        distance(h);
+    }
+
+    #[test]
+    fn obstacle_fields_are_found_by_name() {
+        let tuning = [("dt", 0.2)];
+        let settings = SqpSettings::closed_loop();
+        let c = MpcController::new(
+            "x",
+            RobotMap::DoubleIntegrator,
+            OtherFields,
+            settings,
+            &tuning,
+        );
+        assert_eq!(c.err(), Some(SetupError::MissingObstacleField("orad")));
+    }
 
     #[test]
     fn only_feasible_points_are_usable() {

@@ -1,7 +1,7 @@
 //! `ocp!`: declarative optimal-control specs compiled to exact, sparse derivative code.
 //!
 //! The macro takes one spec and emits a unit struct implementing
-//! `ocp_runtime::model::OcpModel`: a static layout, static sparsity patterns, and straight-line
+//! `ocp::model::OcpModel`: a static layout, static sparsity patterns, and straight-line
 //! code for every function's value, Jacobian and weighted Hessian. Derivatives are exact
 //! (symbolic, on a hash-consed DAG shared by all outputs of a function), structurally zero
 //! entries are never stored, and evaluation never allocates.
@@ -9,9 +9,9 @@
 //! # Example
 //!
 //! ```
-//! use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
+//! use ocp::model::{OcpModel, StageArgs, StageFn};
 //!
-//! ocp_macros::ocp! {
+//! ocp::ocp! {
 //!     /// Double integrator, SCMPC-CBF with D-GCBF.
 //!     pub struct DiOurs;
 //!     horizon = 10;
@@ -58,7 +58,10 @@
 //! - `horizon = N;` an integer literal `>= 1`.
 //! - `states { .. }`, `inputs { .. }`: scalar names. `params { .. }`, `stage_params { .. }`:
 //!   names, or vectors `goal[2]` declaring `goal[0]`, `goal[1]` (flattened in the layout as
-//!   `"goal[0]"`, `"goal[1]"`). Every declared name is unique across all lists.
+//!   `"goal[0]"`, `"goal[1]"`). Every declared name is unique across all lists. A scalar in
+//!   `params` may declare a default, `dt = 0.2`: a constant (number literals and built-in
+//!   constants combined with `+ - * /` and unary `-`, finite); a default anywhere else, on a
+//!   vector, or reading a declared name is an error.
 //! - `obstacles[M] { fields }`: `M` obstacles, each with per-stage values `fields`, readable
 //!   only inside barriers.
 //! - `dynamics { .. }`: `let name = expr;` bindings and one `state = expr;` per state. All
@@ -122,7 +125,23 @@
 //!
 //! `struct Name;` (deriving `Clone, Copy, Debug, Default`), inherent constants `NX, NU, NP, NS,
 //! NO, HORIZON, OBSTACLES` and index constants `STATE_<NAME>`, `INPUT_<NAME>`, `PARAM_<NAME>`,
-//! `STAGE_PARAM_<NAME>` (first element of a vector), and the `OcpModel` impl. The functions are
+//! `STAGE_PARAM_<NAME>` (first element of a vector), and the `OcpModel` impl. The emitted code
+//! names the runtime as `::ocp::__private`, so the crate using the macro depends on the `ocp`
+//! facade, which re-exports both.
+//!
+//! Next to the model, with the model's visibility, come the structs that carry its values by
+//! name (deriving `Clone, Copy, Debug, PartialEq`, one public field per declaration in spec
+//! order, `f64` for a scalar and `[f64; K]` for a vector `name[K]`), each with `to_array()`
+//! (the values in layout order) and `apply`, which writes them into an `OcpSolver<Name>`:
+//!
+//! - `NameParams`, always: `apply(&mut solver)` sets the global parameters; it implements
+//!   `Default` when every parameter declares a default.
+//! - `NameStageParams`, when `stage_params` declares a value: `apply(&mut solver, k)` sets
+//!   those of stage `k`.
+//! - `NameObstacle`, when the spec declares obstacles: `apply(&mut solver, k, i)` sets
+//!   obstacle `i` at stage `k`.
+//!
+//! These structs are not emitted after an error. The functions are
 //! `Dynamics` (`nx` outputs), `StageCost`, `TerminalCost`, `Path`, `StatePath` and
 //! `Barrier(b)` (one output each call, for one obstacle). Jacobians have columns `[x; u]`;
 //! Hessians are the lower triangle of `sum_i w_i d2F_i/d(x,u)2`; patterns are sorted by column,
@@ -180,6 +199,7 @@ mod lower;
 mod names;
 mod ode;
 mod parse;
+mod values;
 
 /// Declares an optimal-control problem (grammar documented in the crate docs).
 #[proc_macro]

@@ -9,14 +9,14 @@ mod specs;
 
 use common::{ad, check_fn, close, uniform, Oracle, Point, H};
 use num_dual::DualNum;
-use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
-use ocp_runtime::{OcpSolver, SqpSettings};
+use ocp::model::{OcpModel, StageArgs, StageFn};
+use ocp::{OcpSolver, SqpSettings};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use specs::{DiEuler, DiOurs};
 use std::f64::consts::PI;
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Cart-pole (pole angle from hanging down), one RK4 step per stage.
     pub struct CartPoleRk4;
     horizon = 20;
@@ -37,7 +37,7 @@ ocp_macros::ocp! {
     barrier h { 1.0 - x * x }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Damped pendulum, three Euler sub-steps per stage of per-stage length `dt`.
     pub struct PendulumEuler;
     horizon = 8;
@@ -54,7 +54,7 @@ ocp_macros::ocp! {
     barrier h { 1.0 - th * th }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     /// Damped pendulum over a horizon of duration `tf`, two RK4 sub-steps per stage.
     pub struct PendulumRk4;
     horizon = 8;
@@ -72,7 +72,7 @@ ocp_macros::ocp! {
 /// A planar double integrator written as an ODE, integrated as given.
 macro_rules! double_integrator {
     ($name:ident, $($integrator:tt)*) => {
-        ocp_macros::ocp! {
+        ocp::ocp! {
             pub struct $name;
             horizon = 10;
             states { px, py, vx, vy }

@@ -1,4 +1,4 @@
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct Bare;
     horizon = 5;
     states { px, vx }
@@ -9,7 +9,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct OnlySubsteps;
     horizon = 5;
     states { px, vx }
@@ -20,7 +20,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct ReadsState;
     horizon = 5;
     states { px, vx }
@@ -31,7 +31,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct ReadsInput;
     horizon = 5;
     states { px, vx }
@@ -42,7 +42,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct NotPositive;
     horizon = 5;
     states { px, vx }
@@ -53,7 +53,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct Misspelt;
     horizon = 5;
     states { px, vx }
@@ -64,7 +64,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct TwoSteps;
     horizon = 5;
     states { px, vx }
@@ -75,7 +75,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct NoIntegrator;
     horizon = 5;
     states { px, vx }

@@ -1,4 +1,4 @@
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct Misspelt;
     horizon = 5;
     states { px, vx }
@@ -9,7 +9,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct Unknown;
     horizon = 5;
     states { px, vx }
@@ -20,7 +20,7 @@ ocp_macros::ocp! {
     stage_cost { px * px + ax * ax }
 }
 
-ocp_macros::ocp! {
+ocp::ocp! {
     pub struct NotAMethod;
     horizon = 5;
     states { px, vx }

@@ -59,6 +59,8 @@ pub struct Model {
     pub path: Vec<Id>,
     /// Path rows on the state only.
     pub state_path: Vec<Id>,
+    /// The source text of each row of `path`, then of `state_path`, as the spec wrote it.
+    pub path_text: (Vec<String>, Vec<String>),
     /// Barriers: name and expression.
     pub barriers: Vec<(String, Id)>,
     /// Relative degree per barrier.
@@ -157,13 +159,16 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
     }
     .unwrap_or(zero);
     let (mut path, mut state_path) = (Vec::new(), Vec::new());
+    let mut path_text = (Vec::new(), Vec::new());
     if let Some(Section::Block(_, b)) = find(Keyword::Path) {
         let mut sc = scope(Context::Stage, "path");
-        for row in path_rows(&cx, &mut g, &mut sc, b) {
+        for (row, text) in path_rows(&cx, &mut g, &mut sc, b) {
             if diff.leaves(&g, row).iter().any(|v| matches!(v, Var::U(_))) {
                 path.push(row);
+                path_text.0.push(text);
             } else {
                 state_path.push(row);
+                path_text.1.push(text);
             }
         }
     }
@@ -282,6 +287,7 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         terminal_cost,
         path,
         state_path,
+        path_text,
         barriers,
         degrees,
         input_bounds,
@@ -594,7 +600,8 @@ fn cost(cx: &Ctxt, g: &mut Graph, mut sc: Scope<'_>, key: &impl ToTokens, b: &Bl
     }
 }
 
-fn path_rows(cx: &Ctxt, g: &mut Graph, sc: &mut Scope<'_>, b: &Block) -> Vec<Id> {
+/// The rows of a `path` block with their source text.
+fn path_rows(cx: &Ctxt, g: &mut Graph, sc: &mut Scope<'_>, b: &Block) -> Vec<(Id, String)> {
     let mut rows = Vec::new();
     let tail = b.tail.clone().map(Stmt::Expr);
     for st in b.stmts.iter().chain(tail.iter()) {
@@ -607,10 +614,11 @@ fn path_rows(cx: &Ctxt, g: &mut Graph, sc: &mut Scope<'_>, b: &Block) -> Vec<Id>
                 let l = sc.lower(cx, g, &bin.left);
                 let r = sc.lower(cx, g, &bin.right);
                 if let (Some(l), Some(r)) = (l, r) {
-                    rows.push(match bin.op {
+                    let row = match bin.op {
                         BinOp::Ge(_) => g.sub(l, r),
                         _ => g.sub(r, l),
-                    });
+                    };
+                    rows.push((row, bin.to_token_stream().to_string()));
                 }
             }
             Stmt::Expr(e) => cx.error(e, "a path row must be `a >= b` or `a <= b`"),

@@ -182,6 +182,7 @@ fn layout(m: &Model) -> TokenStream {
     let sb = bounds(&m.state_bounds);
     let barriers = m.barriers.iter().map(|b| &b.0);
     let degrees = &m.degrees;
+    let (path_rows, state_path_rows) = &m.path_text;
     let safety = m.safety.iter().map(|s| {
         let barrier = s.barrier;
         let kind = match s.kind {
@@ -216,6 +217,8 @@ fn layout(m: &Model) -> TokenStream {
         barriers: &[#(#barriers),*],
         barrier_degrees: &[#(#degrees),*],
         safety: &[#(#safety),*],
+        path_rows: &[#(#path_rows),*],
+        state_path_rows: &[#(#state_path_rows),*],
     })
 }
 

@@ -215,3 +215,30 @@ fn rates_scale_a_parameter_in_either_order() {
         }
     );
 }
+
+ocp::ocp! {
+    /// Path rows of both kinds, for the source text the layout keeps of each.
+    pub struct Rows;
+    horizon = 2;
+    states { p, v }
+    inputs { a }
+    params { v_max, a_max }
+    dynamics { p = p + v; v = v + a; }
+    stage_cost { a * a }
+    path {
+        v * v <= v_max * v_max;
+        let push = a * v;
+        push <= a_max;
+        p >= -1.0;
+    }
+}
+
+#[test]
+fn the_layout_keeps_each_path_row_as_written() {
+    let lay = Rows.layout();
+    // `push` reads the input: a `Path` row; the other two are on the state only.
+    assert_eq!(lay.path_rows, &["push <= a_max"]);
+    assert_eq!(lay.state_path_rows, &["v * v <= v_max * v_max", "p >= - 1.0"]);
+    assert_eq!(Rows.info(StageFn::Path).outputs, lay.path_rows.len());
+    assert_eq!(Rows.info(StageFn::StatePath).outputs, lay.state_path_rows.len());
+}

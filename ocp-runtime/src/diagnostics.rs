@@ -105,8 +105,14 @@ impl fmt::Display for Named<'_> {
             Constraint::Dynamics { state } => {
                 write!(f, "dynamics of `{}`", name(lay.states, state))
             }
-            Constraint::Path { row } => write!(f, "path row {row} (reads the input)"),
-            Constraint::StatePath { row } => write!(f, "path row {row} (state only)"),
+            Constraint::Path { row } => match lay.path_rows.get(row) {
+                Some(text) => write!(f, "path row `{text}`"),
+                None => write!(f, "path row {row} (reads the input)"),
+            },
+            Constraint::StatePath { row } => match lay.state_path_rows.get(row) {
+                Some(text) => write!(f, "path row `{text}`"),
+                None => write!(f, "path row {row} (state only)"),
+            },
             Constraint::Safety { line, obstacle } => {
                 write!(f, "{} for obstacle {obstacle}", SafetyLine(line, lay))
             }

@@ -202,6 +202,11 @@ pub struct ModelLayout {
     pub barrier_degrees: &'static [usize],
     /// Safety constraints, in declaration order.
     pub safety: &'static [Safety],
+    /// The source text of each `StageFn::Path` row (`"vx * vx + vy * vy <= v_max * v_max"`),
+    /// in order, for diagnostics; may be empty for a hand-written model.
+    pub path_rows: &'static [&'static str],
+    /// The source text of each `StageFn::StatePath` row, in order; may be empty.
+    pub state_path_rows: &'static [&'static str],
 }
 
 impl ModelLayout {

@@ -847,6 +847,15 @@ fn a_violated_bound_is_named_as_the_spec_wrote_it() {
         v.describe(s.layout()),
         "bound `ay >= -a_max` at stage 4, violated by 5.000e-1"
     );
+    let v = Violation {
+        constraint: Constraint::StatePath { row: 0 },
+        stage: 7,
+        amount: 0.25,
+    };
+    assert_eq!(
+        v.describe(s.layout()),
+        "path row `vx * vx + vy * vy <= v_max * v_max` at stage 7, violated by 2.500e-1"
+    );
 }
 
 /// The same through an [`Iterate`]: saved, moved away from, restored, and converged at once;

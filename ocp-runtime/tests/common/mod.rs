@@ -200,6 +200,8 @@ const fn layout_const(
         barriers: &["h"],
         barrier_degrees: &[1],
         safety,
+        path_rows: &[],
+        state_path_rows: &["vx * vx + vy * vy <= v_max * v_max"],
     }
 }
 

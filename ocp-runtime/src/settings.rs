@@ -255,7 +255,7 @@ pub struct SqpSettingsBuilder {
 
 macro_rules! setter {
     ($(#[$doc:meta] $name:ident: $ty:ty),* $(,)?) => {
-        $(#[$doc] pub fn $name(mut self, v: $ty) -> Self { self.s.$name = v; self })*
+        $(#[$doc] #[must_use] pub fn $name(mut self, v: $ty) -> Self { self.s.$name = v; self })*
     };
 }
 
@@ -300,12 +300,14 @@ impl SqpSettingsBuilder {
     }
 
     /// See [`SqpSettings::max_time`].
+    #[must_use]
     pub fn max_time(mut self, v: Duration) -> Self {
         self.s.max_time = Some(v);
         self
     }
 
     /// Sets all three KKT tolerances at once.
+    #[must_use]
     pub fn tol(self, v: f64) -> Self {
         self.tol_stationarity(v)
             .tol_feasibility(v)

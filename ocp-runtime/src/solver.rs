@@ -110,6 +110,7 @@ impl<M: OcpModel> OcpSolver<M> {
 
     /// Solves from the warm start (or from a rollout of the dynamics with zero inputs when there
     /// is none). Invalid inputs give `SolveStatus::InvalidInput` with the offending entry.
+    #[must_use = "the status says whether the plan may be applied"]
     pub fn solve(&mut self) -> SolveResult {
         if let Some(e) = self.sqp.nlp().check_inputs() {
             return SolveResult::invalid(e);
@@ -335,6 +336,7 @@ impl<M: OcpModel> OcpSolver<M> {
     /// spec did); `None` when every constraint and bound holds to the feasibility tolerance.
     /// Equalities count by their absolute value; a non-finite constraint value counts as an
     /// infinite violation.
+    #[must_use]
     pub fn worst_violation(&mut self) -> Option<Violation> {
         let tol = self.sqp.settings().tol_feasibility;
         let (m, m_eq) = (self.num_constraints(), self.sqp.shape().m_eq);

@@ -322,6 +322,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
 
     /// Runs SQP (or one real-time iteration) from the stored iterate, or from the initial guess
     /// after construction or [`reset_warm_start`](Self::reset_warm_start).
+    #[must_use = "the status says whether the primal point may be used"]
     pub fn solve(&mut self) -> SolveResult {
         let t0 = Instant::now();
         let from_guess = !self.warm;

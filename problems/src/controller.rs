@@ -82,8 +82,8 @@ pub enum BrakeReason {
     /// The position, velocity or radius of the human at this index of the observation is NaN
     /// or infinite.
     NonFiniteHuman(usize),
-    /// The robot's state, the goal or the time step could not be loaded into the problem (not
-    /// finite).
+    /// The robot's state, the goal or the time step cannot describe the step: a field is not
+    /// finite, or the time step is not positive.
     InvalidObservation,
     /// The current state violates a distance constraint (MPC-DC imposes them from `k = 0`).
     DistanceViolated,
@@ -100,9 +100,9 @@ impl std::fmt::Display for BrakeReason {
             BrakeReason::NonFiniteHuman(i) => {
                 write!(f, "human {i} has a non-finite position, velocity or radius")
             }
-            BrakeReason::InvalidObservation => {
-                f.write_str("the robot's state, goal or time step is not finite")
-            }
+            BrakeReason::InvalidObservation => f.write_str(
+                "the robot's state, goal or time step is not finite, or the time step not positive",
+            ),
             BrakeReason::DistanceViolated => {
                 f.write_str("the current state violates a distance constraint")
             }

@@ -231,10 +231,14 @@ impl<M: OcpModel> MpcController<M> {
 
     /// Writes the observation into the solver: initial state, parameters, predicted obstacles.
     /// Every human is checked before any is kept or dropped, so a non-finite human is refused
-    /// whether or not it would be among the nearest.
+    /// whether or not it would be among the nearest; so is a robot state, goal or time step
+    /// that does not [`describe_a_step`].
     fn load(&mut self, obs: &Observation<'_>) -> Result<(), BrakeReason> {
         if let Some(i) = obs.humans.iter().position(|h| !h.is_finite()) {
             return Err(BrakeReason::NonFiniteHuman(i));
+        }
+        if !describes_a_step(obs) {
+            return Err(BrakeReason::InvalidObservation);
         }
         let layout = self.solver.layout();
         self.robot.write_state(obs, &mut self.x0);
@@ -409,6 +413,24 @@ impl<M: OcpModel> MpcController<M> {
             Err(BrakeReason::NoUsablePlan)
         }
     }
+}
+
+/// Whether the robot's state, the goal and the time step of `obs` can describe a control
+/// step: every field of the robot's state finite, those its model does not read (the
+/// unicycle's velocity, the double integrator's heading, the radius, the preferred speed)
+/// included, since a non-finite one says the observation is corrupt; the goal finite; the
+/// time step finite and positive (with a zero or negative one the model predicts nothing or
+/// runs backwards).
+pub fn describes_a_step(obs: &Observation<'_>) -> bool {
+    let r = &obs.robot;
+    let scalars = [r.heading, r.speed, r.radius, r.v_pref, obs.time_step];
+    r.position
+        .iter()
+        .chain(&r.velocity)
+        .chain(&obs.goal)
+        .chain(&scalars)
+        .all(|v| v.is_finite())
+        && obs.time_step > 0.0
 }
 
 /// Whether a solve's first input may be applied.

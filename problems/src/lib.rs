@@ -7,6 +7,7 @@
 pub mod controller;
 pub mod double_integrator;
 pub mod escape;
+pub mod fuzz;
 pub mod mpc;
 pub mod prediction;
 pub mod registry;

@@ -6,7 +6,7 @@
 //! ```
 //!
 //! Prints one row per scene kind and one per controller: calls, panics, non-finite actions,
-//! bound violations, budget overruns, the longest solve, spoiled observations and wrong
+//! bound violations, budget overruns, the mean and the longest solve, spoiled observations and wrong
 //! answers, recovery checks and failed recoveries; then the first findings, each with the
 //! case that replays it. `--case N` runs that case alone and prints every observation and
 //! decision. Exits with status 1 when a check failed (budget overruns excepted).
@@ -60,19 +60,20 @@ fn parse() -> Result<Args, String> {
 fn header(first: &str) {
     println!(
         "| {first} | calls | panics | non-finite actions | bound violations | budget overruns | \
-         max ms | spoiled | wrong answers | recovery checks | not recovered |"
+         mean ms | max ms | spoiled | wrong answers | recovery checks | not recovered |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
 fn row(name: &str, t: &Tally) {
     println!(
-        "| {name} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} | {} |",
+        "| {name} | {} | {} | {} | {} | {} | {:.2} | {:.1} | {} | {} | {} | {} |",
         t.calls,
         t.panics,
         t.non_finite,
         t.bound_violations,
         t.overruns,
+        t.total_time.as_secs_f64() * 1e3 / t.calls.max(1) as f64,
         t.max_time.as_secs_f64() * 1e3,
         t.spoiled,
         t.wrong_answers,

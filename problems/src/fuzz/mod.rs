@@ -217,6 +217,8 @@ pub struct Tally {
     pub overruns: usize,
     /// The longest solve.
     pub max_time: Duration,
+    /// The solve times summed.
+    pub total_time: Duration,
     /// Calls on a spoiled observation.
     pub spoiled: usize,
     /// Calls with a wrong answer (module docs), on spoiled observations or finite ones.
@@ -236,6 +238,7 @@ impl Tally {
         self.bound_violations += other.bound_violations;
         self.overruns += other.overruns;
         self.max_time = self.max_time.max(other.max_time);
+        self.total_time += other.total_time;
         self.spoiled += other.spoiled;
         self.wrong_answers += other.wrong_answers;
         self.recovery_checks += other.recovery_checks;
@@ -489,6 +492,7 @@ fn call_checked(
             }
             let t = d.solve_time.unwrap_or_default();
             tally.max_time = t;
+            tally.total_time = t;
             tally.overruns = usize::from(t.as_secs_f64() > OVERRUN * SOLVE_BUDGET.as_secs_f64());
         }
     }

@@ -238,7 +238,13 @@ fn the_layout_keeps_each_path_row_as_written() {
     let lay = Rows.layout();
     // `push` reads the input: a `Path` row; the other two are on the state only.
     assert_eq!(lay.path_rows, &["push <= a_max"]);
-    assert_eq!(lay.state_path_rows, &["v * v <= v_max * v_max", "p >= - 1.0"]);
+    assert_eq!(
+        lay.state_path_rows,
+        &["v * v <= v_max * v_max", "p >= - 1.0"]
+    );
     assert_eq!(Rows.info(StageFn::Path).outputs, lay.path_rows.len());
-    assert_eq!(Rows.info(StageFn::StatePath).outputs, lay.state_path_rows.len());
+    assert_eq!(
+        Rows.info(StageFn::StatePath).outputs,
+        lay.state_path_rows.len()
+    );
 }

@@ -65,6 +65,23 @@ struct IterationState {
     blind_steps: usize,
 }
 
+impl IterationState {
+    /// The state at the start of a start: initial weights, nothing counted yet.
+    fn new() -> Self {
+        IterationState {
+            nu: PENALTY_INIT,
+            w_el: ELASTIC_PENALTY,
+            pushed: false,
+            stall: 0,
+            theta_prev: f64::INFINITY,
+            short_steps: 0,
+            reg: 0.0,
+            force_elastic: false,
+            blind_steps: 0,
+        }
+    }
+}
+
 /// How the elastic phase judges an elastic iteration.
 enum ElasticVerdict {
     /// Take the elastic step.
@@ -102,17 +119,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         self.qp_el.set_deadline(deadline);
         self.qp_tight.set_deadline(deadline);
         let full = self.settings.mode == SqpMode::Full;
-        let mut it = IterationState {
-            nu: PENALTY_INIT,
-            w_el: ELASTIC_PENALTY,
-            pushed: false,
-            stall: 0,
-            theta_prev: f64::INFINITY,
-            short_steps: 0,
-            reg: 0.0,
-            force_elastic: false,
-            blind_steps: 0,
-        };
+        let mut it = IterationState::new();
         loop {
             res.kkt = self.residuals(false);
             if full && self.converged(&res.kkt) {
@@ -172,12 +179,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                         res.objective = self.f;
                         continue;
                     }
-                    ElasticVerdict::Infeasible => {
-                        self.take_qp_multipliers(1.0);
-                        res.kkt = self.residuals(false);
-                        res.status = SolveStatus::Infeasible;
-                        return res;
-                    }
+                    ElasticVerdict::Infeasible => return self.infeasible(res),
                 }
             } else {
                 self.leave_elastic(&mut it);
@@ -482,6 +484,15 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         };
         res.objective = self.f;
         res.kkt = self.residuals(false);
+        res
+    }
+
+    /// Ends the solve `Infeasible` at a minimiser of the violation, with the elastic QP's
+    /// multipliers.
+    fn infeasible(&mut self, mut res: SolveResult) -> SolveResult {
+        self.take_qp_multipliers(1.0);
+        res.kkt = self.residuals(false);
+        res.status = SolveStatus::Infeasible;
         res
     }
 

@@ -351,6 +351,15 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
     println!("steps {}", e.steps);
     println!("danger steps {}", e.danger_steps);
     println!("solver failures {}", e.failures);
+    for failed in &e.failed_steps {
+        println!("{failed}");
+    }
+    if e.penalty_steps > 0 {
+        println!(
+            "inexact penalty in {} of {} applied plans",
+            e.inexact_penalty_steps, e.penalty_steps
+        );
+    }
     println!(
         "solve time mean {} ms, max {} ms",
         fmt_ms(e.solve_ms_mean()),

@@ -1,8 +1,9 @@
 //! Running one episode: a controller drives the robot until the environment ends it.
 
 use crate::env::{Env, Outcome};
-use problems::controller::Controller;
+use problems::controller::{BrakeReason, Controller};
 use serde::{Deserialize, Serialize};
+use std::fmt;
 
 /// How an episode ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -64,6 +65,36 @@ impl Snapshot {
     }
 }
 
+/// A step in which the controller's solver failed and the robot braked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FailedStep {
+    /// Index of the step, from 0.
+    pub step: usize,
+    /// Simulated time at the start of the step, when the controller observed (s).
+    pub time: f64,
+    /// Why the controller braked, as its decision gave it.
+    pub reason: Option<BrakeReason>,
+    /// The worst-violated constraint the controller named
+    /// ([`Controller::failure`]), when it named one.
+    pub constraint: Option<String>,
+}
+
+impl fmt::Display for FailedStep {
+    /// `step 17 (t 3.40 s): brake: the solve gave no usable plan; <constraint>`, without the
+    /// part after `;` when no constraint was named.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "step {} (t {:.2} s): brake: ", self.step, self.time)?;
+        match &self.reason {
+            Some(reason) => write!(f, "{reason}")?,
+            None => f.write_str("no reason given")?,
+        }
+        if let Some(constraint) = &self.constraint {
+            write!(f, "; {constraint}")?;
+        }
+        Ok(())
+    }
+}
+
 /// Everything measured in one episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeResult {
@@ -77,6 +108,13 @@ pub struct EpisodeResult {
     pub danger_steps: usize,
     /// Steps where the controller's solver failed.
     pub failures: usize,
+    /// The steps where the controller's solver failed, in step order (as many as `failures`).
+    pub failed_steps: Vec<FailedStep>,
+    /// Steps whose applied plan reported whether its exact penalty was exact
+    /// ([`Controller::penalty_exact`] not `None`); 0 for controllers without softened lines.
+    pub penalty_steps: usize,
+    /// Those of `penalty_steps` whose penalty was not exact (`Some(false)`).
+    pub inexact_penalty_steps: usize,
     /// Solve times of the steps that reported one (ms).
     pub solve_ms: Vec<f64>,
     /// Smallest robot-human clearance seen (m; negative on collision).
@@ -94,6 +132,8 @@ impl EpisodeResult {
             steps: self.steps,
             danger_steps: self.danger_steps,
             failures: self.failures,
+            penalty_steps: self.penalty_steps,
+            inexact_penalty_steps: self.inexact_penalty_steps,
             solve_ms_sum: self.solve_ms.iter().sum::<f64>(),
             solve_steps: self.solve_ms.len(),
             solve_ms_max: self.solve_ms.iter().copied().fold(0.0, f64::max),
@@ -127,6 +167,10 @@ pub struct EpisodeStats {
     pub danger_steps: usize,
     /// Steps where the controller's solver failed.
     pub failures: usize,
+    /// Steps whose applied plan reported the exactness of its penalty.
+    pub penalty_steps: usize,
+    /// Those of `penalty_steps` whose penalty was not exact.
+    pub inexact_penalty_steps: usize,
     /// Sum of the solve times of the steps that reported one (ms), in step order.
     pub solve_ms_sum: f64,
     /// Steps that reported a solve time.
@@ -149,7 +193,10 @@ impl EpisodeStats {
 }
 
 /// Runs `controller` in `env` until the episode ends; calls `reset()` first. Records the
-/// trajectory when `record` is set.
+/// trajectory when `record` is set. After every step it asks the controller about the
+/// decision it just made: on a solver failure for the violated constraint
+/// ([`Controller::failure`], kept in [`EpisodeResult::failed_steps`]), otherwise whether the
+/// penalty of its plan was exact ([`Controller::penalty_exact`], counted).
 pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool) -> EpisodeResult {
     controller.reset();
     let mut result = EpisodeResult {
@@ -158,6 +205,9 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool)
         steps: 0,
         danger_steps: 0,
         failures: 0,
+        failed_steps: Vec::new(),
+        penalty_steps: 0,
+        inexact_penalty_steps: 0,
         solve_ms: Vec::new(),
         min_dist: f64::INFINITY,
         trajectory: Vec::new(),
@@ -167,9 +217,19 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool)
     }
     loop {
         let humans = env.human_observations();
+        let (step, time) = (env.steps, env.global_time);
         let decision = controller.act(&env.observation(&humans));
         if decision.solver_failed {
             result.failures += 1;
+            result.failed_steps.push(FailedStep {
+                step,
+                time,
+                reason: decision.brake_reason,
+                constraint: controller.failure(),
+            });
+        } else if let Some(exact) = controller.penalty_exact() {
+            result.penalty_steps += 1;
+            result.inexact_penalty_steps += usize::from(!exact);
         }
         if let Some(t) = decision.solve_time {
             result.solve_ms.push(t.as_secs_f64() * 1e3);

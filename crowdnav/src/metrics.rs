@@ -23,6 +23,10 @@ pub struct Summary {
     pub solve_ms_mean: Option<f64>,
     /// Smallest clearance over all episodes (m).
     pub min_dist: f64,
+    /// Of the steps whose applied plan reported the exactness of its penalty, the share whose
+    /// penalty was not exact; `None` when no step reported it (controllers without softened
+    /// lines).
+    pub inexact_penalty_share: Option<f64>,
 }
 
 fn rate(n: usize, d: usize) -> f64 {
@@ -51,9 +55,11 @@ impl Summary {
             failures_per_episode: 0.0,
             solve_ms_mean: None,
             min_dist: f64::INFINITY,
+            inexact_penalty_share: None,
         };
         let (mut success_time, mut steps, mut danger, mut failures) = (0.0, 0usize, 0usize, 0usize);
         let (mut solve_sum, mut solve_n) = (0.0, 0usize);
+        let (mut penalty, mut inexact) = (0usize, 0usize);
         for e in episodes {
             s.cases += 1;
             match e.outcome {
@@ -69,6 +75,8 @@ impl Summary {
             failures += e.failures;
             solve_sum += e.solve_ms_sum;
             solve_n += e.solve_steps;
+            penalty += e.penalty_steps;
+            inexact += e.inexact_penalty_steps;
             s.min_dist = s.min_dist.min(e.min_dist);
         }
         if s.successes > 0 {
@@ -78,6 +86,9 @@ impl Summary {
         s.failures_per_episode = rate(failures, s.cases);
         if solve_n > 0 {
             s.solve_ms_mean = Some(solve_sum / solve_n as f64);
+        }
+        if penalty > 0 {
+            s.inexact_penalty_share = Some(rate(inexact, penalty));
         }
         s
     }
@@ -115,6 +126,9 @@ mod tests {
             steps,
             danger_steps: danger,
             failures: fails,
+            failed_steps: vec![],
+            penalty_steps: steps - fails,
+            inexact_penalty_steps: danger,
             solve_ms: vec![1.0; steps],
             min_dist: t / 100.0,
             trajectory: vec![],
@@ -139,6 +153,18 @@ mod tests {
         assert_eq!(s.failures_per_episode, 0.75);
         assert_eq!(s.solve_ms_mean, Some(1.0));
         assert_eq!(s.min_dist, 0.03);
+        // 10 inexact of the 246 - 3 steps without a failure.
+        assert_eq!(s.inexact_penalty_share, Some(10.0 / 243.0));
         assert_eq!(s.success_rate(), 0.5);
+    }
+
+    #[test]
+    fn no_share_without_penalty_steps() {
+        let mut e = ep(EpisodeOutcome::Success, 10.0, 50, 5, 0);
+        e.penalty_steps = 0;
+        e.inexact_penalty_steps = 0;
+        assert_eq!(Summary::of([&e]).inexact_penalty_share, None);
+        e.penalty_steps = 4;
+        assert_eq!(Summary::of([&e]).inexact_penalty_share, Some(0.0));
     }
 }

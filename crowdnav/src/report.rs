@@ -16,13 +16,15 @@ fn opt(v: Option<f64>, digits: usize) -> String {
         .unwrap_or_else(|| "-".into())
 }
 
-/// The table as the paper prints it (Controller, gamma, S, C, T, FS, ST) plus a timeout column.
+/// The table as the paper prints it (Controller, gamma, S, C, T, FS, ST) plus a timeout column
+/// (TO) and the share of applied plans whose exact penalty was not exact (inexact, `-` for
+/// rows in which no step reported it).
 pub fn format_table(results: &[RowResult]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<10} {:>5} {:>6} {:>6} {:>6} {:>7} {:>7} {:>6}",
-        "Controller", "gamma", "S", "C", "T", "FS", "ST", "TO"
+        "{:<10} {:>5} {:>6} {:>6} {:>6} {:>7} {:>7} {:>6} {:>7}",
+        "Controller", "gamma", "S", "C", "T", "FS", "ST", "TO", "inexact"
     );
     for r in results {
         let m = Summary::of_stats(r.episodes.iter().map(|(_, e)| *e));
@@ -30,7 +32,7 @@ pub fn format_table(results: &[RowResult]) -> String {
         let fs = has_solver.then_some(m.failures_per_episode);
         let _ = writeln!(
             s,
-            "{:<10} {:>5} {:>6.3} {:>6.3} {:>6} {:>7} {:>7} {:>6.3}",
+            "{:<10} {:>5} {:>6.3} {:>6.3} {:>6} {:>7} {:>7} {:>6.3} {:>7}",
             r.row.controller.name(),
             gamma_text(r.row.gamma),
             m.success_rate(),
@@ -39,6 +41,7 @@ pub fn format_table(results: &[RowResult]) -> String {
             opt(fs, 3),
             opt(m.solve_ms_mean, 2),
             m.timeout_rate(),
+            opt(m.inexact_penalty_share, 3),
         );
     }
     s
@@ -82,16 +85,22 @@ fn csv_num(v: Option<f64>) -> String {
     }
 }
 
-/// `summary.csv`: one line per row.
+/// `summary.csv`: one line per row. The last column, `inexact_penalty`, is the share of the
+/// row's applied plans whose exact penalty was not exact ([`Summary::inexact_penalty_share`]),
+/// `-` where no step reported it.
 pub fn summary_csv(results: &[RowResult]) -> String {
     let mut s = String::from(
-        "controller,gamma,cases,success,collision,timeout,nav_time,danger_frequency,fs,st_ms,min_dist\n",
+        "controller,gamma,cases,success,collision,timeout,nav_time,danger_frequency,fs,st_ms,\
+         min_dist,inexact_penalty\n",
     );
     for r in results {
         let m = Summary::of_stats(r.episodes.iter().map(|(_, e)| *e));
+        let inexact = m
+            .inexact_penalty_share
+            .map_or_else(|| "-".to_string(), |v| format!("{v}"));
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             r.row.controller.name(),
             csv_num(r.row.gamma),
             m.cases,
@@ -103,6 +112,7 @@ pub fn summary_csv(results: &[RowResult]) -> String {
             m.failures_per_episode,
             csv_num(m.solve_ms_mean),
             csv_num(Some(m.min_dist)),
+            inexact,
         );
     }
     s
@@ -142,6 +152,9 @@ mod tests {
             steps: 10,
             danger_steps: 1,
             failures: 1,
+            failed_steps: vec![],
+            penalty_steps: 0,
+            inexact_penalty_steps: 0,
             solve_ms: solve,
             min_dist: 0.1,
             trajectory: vec![],
@@ -166,7 +179,7 @@ mod tests {
         let cols: Vec<&str> = line.split_whitespace().collect();
         assert_eq!(
             cols,
-            ["ORCA", "-", "0.500", "0.000", "10.00", "-", "-", "0.500"]
+            ["ORCA", "-", "0.500", "0.000", "10.00", "-", "-", "0.500", "-"]
         );
         let jsonl = cases_jsonl(std::slice::from_ref(&orca), 25.0);
         let second: serde_json::Value =
@@ -174,10 +187,50 @@ mod tests {
         assert_eq!(second["outcome"], "timeout");
         assert_eq!(second["time"], 25.0);
         let csv = summary_csv(&[orca]);
+        let line = csv.lines().nth(1).expect("row");
+        assert!(line.starts_with("ORCA,,2,0.5,0,0.5,10,"), "{line}");
+        assert!(line.ends_with(",0.1,-"), "{line}");
+        assert!(csv.starts_with("controller,gamma,cases,"), "{csv}");
         assert!(csv
+            .lines()
+            .next()
+            .expect("header")
+            .ends_with(",min_dist,inexact_penalty"));
+    }
+
+    #[test]
+    fn the_inexact_share_is_over_the_steps_that_reported_it() {
+        let mut a = ep(EpisodeOutcome::Success, 10.0, vec![1.0; 10]);
+        a.penalty_steps = 9;
+        a.inexact_penalty_steps = 2;
+        let mut b = a;
+        b.penalty_steps = 7;
+        b.inexact_penalty_steps = 0;
+        let ours = RowResult {
+            row: Row {
+                controller: ControllerKind::Mpc(problems::registry::Kind::Ours),
+                gamma: Some(0.08),
+            },
+            episodes: vec![(0, a), (1, b)],
+        };
+        // 2 of 9 + 7 steps: 0.125.
+        let text = format_table(std::slice::from_ref(&ours));
+        let cols: Vec<&str> = text
             .lines()
             .nth(1)
             .expect("row")
-            .starts_with("ORCA,,2,0.5,0,0.5,10,"));
+            .split_whitespace()
+            .collect();
+        assert_eq!(cols.last(), Some(&"0.125"), "{text}");
+        let csv = summary_csv(std::slice::from_ref(&ours));
+        assert!(
+            csv.lines().nth(1).expect("row").ends_with(",0.125"),
+            "{csv}"
+        );
+        let jsonl = cases_jsonl(&[ours], 25.0);
+        let first: serde_json::Value =
+            serde_json::from_str(jsonl.lines().next().expect("line")).expect("json");
+        assert_eq!(first["penalty_steps"], 9);
+        assert_eq!(first["inexact_penalty_steps"], 2);
     }
 }

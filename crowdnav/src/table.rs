@@ -105,6 +105,12 @@ pub struct CaseRecord {
     pub danger_steps: usize,
     /// Solver failures.
     pub failures: usize,
+    /// Steps whose applied plan reported whether the exact penalty of its softened safety
+    /// lines was exact; 0 for controllers without softened lines (ORCA, MPC-DC, MPC-D-CBF).
+    pub penalty_steps: usize,
+    /// Those of `penalty_steps` whose penalty was not exact (an active slack or a soft
+    /// multiplier at `alpha`).
+    pub inexact_penalty_steps: usize,
     /// Mean solve time per control step (ms), 0 for controllers without a solver.
     pub solve_ms_mean: f64,
     /// Largest solve time (ms).
@@ -128,6 +134,8 @@ impl CaseRecord {
             steps: result.steps,
             danger_steps: result.danger_steps,
             failures: result.failures,
+            penalty_steps: result.penalty_steps,
+            inexact_penalty_steps: result.inexact_penalty_steps,
             solve_ms_mean: result.solve_ms_mean(),
             solve_ms_max: result.solve_ms_max,
             min_dist: result.min_dist,

@@ -277,6 +277,116 @@ fn run_prints_the_episode() {
 }
 
 #[test]
+fn run_prints_a_line_per_failed_step() {
+    // MPC-D-CBF at gamma 0.1 on case 1 cannot meet its hard D-CBF rows before the collision.
+    let out = crowdnav_ok(&[
+        "run",
+        "--controller",
+        "mpc-d-cbf",
+        "--gamma",
+        "0.1",
+        "--case",
+        "1",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let failures: usize = text
+        .lines()
+        .find_map(|l| l.strip_prefix("solver failures "))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("failure count printed");
+    let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("step ")).collect();
+    assert!(failures > 0, "{text}");
+    assert_eq!(lines.len(), failures, "{text}");
+    for line in &lines {
+        // `step K (t T s): brake: REASON; CONSTRAINT`, T being K time steps of 0.2 s.
+        let (head, rest) = line.split_once("): brake: ").expect("step line");
+        let (k, t) = head
+            .strip_prefix("step ")
+            .and_then(|h| h.split_once(" (t "))
+            .expect("step and time");
+        let k: f64 = k.parse().expect("step index");
+        let t: f64 = t
+            .strip_suffix(" s")
+            .expect("seconds")
+            .parse()
+            .expect("time");
+        assert!((t - 0.2 * k).abs() < 0.006, "{line}");
+        let (reason, constraint) = rest.split_once("; ").expect("a named constraint");
+        assert_eq!(reason, "the solve gave no usable plan", "{line}");
+        // The spec's own form in backticks, then where and by how much.
+        let spec = constraint
+            .strip_prefix('`')
+            .and_then(|c| c.split_once('`'))
+            .map(|(form, after)| (form, after.contains("violated by")));
+        assert!(
+            matches!(spec, Some((form, true)) if form.contains('(')),
+            "{line}"
+        );
+    }
+    let orca = crowdnav_ok(&["run", "--controller", "orca", "--case", "1"]);
+    let orca = String::from_utf8_lossy(&orca.stdout);
+    assert!(!orca.lines().any(|l| l.starts_with("step ")), "{orca}");
+}
+
+#[test]
+fn the_summary_gives_the_share_of_inexact_penalties() {
+    let dir = scratch("inexact-penalty");
+    let out = crowdnav_ok(&[
+        "table",
+        "--controllers",
+        "ORCA,MPC-DC,Ours",
+        "--gammas",
+        "0.08",
+        "--cases",
+        "2",
+        "--no-progress",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    let printed = String::from_utf8_lossy(&out.stdout).into_owned();
+    let header: Vec<&str> = printed
+        .lines()
+        .next()
+        .expect("header")
+        .split_whitespace()
+        .collect();
+    assert_eq!(header.last(), Some(&"inexact"), "{printed}");
+    let summary = std::fs::read_to_string(dir.join("summary.csv")).expect("summary.csv");
+    let mut lines = summary.lines();
+    let names: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let column = names.iter().position(|n| *n == "inexact_penalty");
+    assert_eq!(column, Some(names.len() - 1), "{summary}");
+    let share: Vec<(String, String)> = lines
+        .map(|l| {
+            let cols: Vec<&str> = l.split(',').collect();
+            assert_eq!(cols.len(), names.len(), "{l}");
+            (cols[0].to_string(), cols[names.len() - 1].to_string())
+        })
+        .collect();
+    assert_eq!(share.len(), 3, "{summary}");
+    assert_eq!(share[0], ("ORCA".to_string(), "-".to_string()));
+    assert_eq!(share[1], ("MPC-DC".to_string(), "-".to_string()));
+    assert_eq!(share[2].0, "Ours");
+    let ours: f64 = share[2].1.parse().expect("a number for Ours");
+    assert!((0.0..=1.0).contains(&ours), "{summary}");
+    let cases = std::fs::read_to_string(dir.join("cases.jsonl")).expect("cases.jsonl");
+    for line in cases.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).expect("json");
+        let steps = v["steps"].as_u64().expect("steps");
+        let penalty = v["penalty_steps"].as_u64().expect("penalty_steps");
+        let inexact = v["inexact_penalty_steps"].as_u64().expect("inexact");
+        let failures = v["failures"].as_u64().expect("failures");
+        assert!(inexact <= penalty, "{line}");
+        if v["controller"] == "Ours" {
+            // Every step without a brake applied a softened plan.
+            assert_eq!(penalty + failures, steps, "{line}");
+        } else {
+            assert_eq!(penalty, 0, "{line}");
+        }
+    }
+}
+
+#[test]
 fn bad_tuning_override() {
     assert_one_line_error(&ours_case_0(&["--set", "a_mx=2"]), "cannot set `a_mx`");
     assert_bad_input(&ours_case_0(&["--set", "a_max"]), "NAME=VALUE");

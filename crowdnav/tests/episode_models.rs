@@ -1,5 +1,6 @@
 //! The episode runner with acceleration and unicycle controllers: counting of solver failures
-//! and solve times, and the robot models reaching the goal in an empty world.
+//! and solve times, the failed steps and penalty exactness a controller reports, and the robot
+//! models reaching the goal in an empty world.
 
 #![allow(clippy::manual_is_multiple_of)]
 
@@ -77,6 +78,90 @@ impl Controller for Steer {
     }
 }
 
+/// Drives straight to the goal at 1 m/s with velocity commands, except that it brakes at
+/// steps 2, 5 and 7 (counting from 0) with the failures below, and reports an exact penalty
+/// for its other plans before step 10 (inexact at steps 1 and 4) and none from step 10 on.
+struct Scripted {
+    /// The index of the step last decided.
+    step: Option<usize>,
+}
+
+/// The constraint `Scripted` names after its brake at step 2.
+const VIOLATED: &str = "`dcbf(h, gamma)` for obstacle 0 at stage 2, violated by 1.2e-1";
+
+impl Controller for Scripted {
+    fn name(&self) -> &str {
+        "scripted"
+    }
+    fn reset(&mut self) {
+        self.step = None;
+    }
+    fn act(&mut self, obs: &Observation<'_>) -> Decision {
+        let step = self.step.map_or(0, |s| s + 1);
+        self.step = Some(step);
+        let reason = match step {
+            2 => Some(BrakeReason::NoUsablePlan),
+            5 => Some(BrakeReason::OutOfTime),
+            _ => None,
+        };
+        if matches!(step, 2 | 5 | 7) {
+            return Decision {
+                action: Action::Brake,
+                solver_failed: true,
+                brake_reason: reason,
+                solve_time: Some(Duration::from_millis(3)),
+            };
+        }
+        let r = &obs.robot;
+        let d = [obs.goal[0] - r.position[0], obs.goal[1] - r.position[1]];
+        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-9);
+        Decision {
+            action: Action::Velocity([d[0] / dist, d[1] / dist]),
+            solver_failed: false,
+            brake_reason: None,
+            solve_time: Some(Duration::from_millis(1)),
+        }
+    }
+    fn failure(&self) -> Option<String> {
+        (self.step == Some(2)).then(|| VIOLATED.to_string())
+    }
+    fn penalty_exact(&self) -> Option<bool> {
+        // Also on the braking steps, which the runner must not count.
+        match self.step? {
+            1 | 4 | 5 => Some(false),
+            s if s < 10 => Some(true),
+            _ => None,
+        }
+    }
+}
+
+#[test]
+fn failed_steps_and_penalty_exactness_are_recorded() {
+    let mut env = empty_env();
+    let e = run_episode(&mut env, &mut Scripted { step: None }, false);
+    assert_eq!(e.outcome, EpisodeOutcome::Success);
+    assert_eq!(e.failures, 3);
+    let lines: Vec<String> = e.failed_steps.iter().map(|f| f.to_string()).collect();
+    assert_eq!(
+        lines,
+        [
+            format!("step 2 (t 0.40 s): brake: the solve gave no usable plan; {VIOLATED}"),
+            "step 5 (t 1.00 s): brake: the solve ran out of its time budget".to_string(),
+            "step 7 (t 1.40 s): brake: no reason given".to_string(),
+        ]
+    );
+    let steps: Vec<usize> = e.failed_steps.iter().map(|f| f.step).collect();
+    assert_eq!(steps, [2, 5, 7]);
+    assert!((e.failed_steps[1].time - 1.0).abs() < 1e-9);
+    assert_eq!(e.failed_steps[0].reason, Some(BrakeReason::NoUsablePlan));
+    assert_eq!(e.failed_steps[1].constraint, None);
+    // Steps 0..=9 but the three brakes report exactness; 1 and 4 were inexact.
+    assert_eq!((e.penalty_steps, e.inexact_penalty_steps), (7, 2));
+    let stats = e.stats();
+    assert_eq!((stats.penalty_steps, stats.inexact_penalty_steps), (7, 2));
+    assert_eq!(Summary::of([&e]).inexact_penalty_share, Some(2.0 / 7.0));
+}
+
 fn empty_env() -> Env {
     let config = EnvConfig {
         time_step: 0.2,
@@ -97,6 +182,10 @@ fn double_integrator_counts_failures_and_solve_times() {
     assert_eq!(c.resets, 1);
     assert_eq!(e.outcome, EpisodeOutcome::Success);
     assert_eq!(e.failures, e.steps / 10);
+    // Every tenth call brakes: steps 9, 19, ... counting from 0.
+    let failed: Vec<usize> = e.failed_steps.iter().map(|f| f.step).collect();
+    let want: Vec<usize> = (1..=e.steps / 10).map(|k| 10 * k - 1).collect();
+    assert_eq!(failed, want);
     assert_eq!(e.solve_ms.len(), e.steps);
     assert_eq!(e.solve_ms_max(), 2.0);
     let s = Summary::of([&e]);
@@ -126,4 +215,8 @@ fn unicycle_reaches_the_goal() {
     // Straight up at 1 m/s: within 0.3 m of (0, 4) after 39 steps (7.8 m).
     assert_eq!(e.steps, 39);
     assert!(e.solve_ms.is_empty());
+    // A controller that reports nothing leaves nothing to record.
+    assert!(e.failed_steps.is_empty());
+    assert_eq!((e.penalty_steps, e.inexact_penalty_steps), (0, 0));
+    assert_eq!(Summary::of([&e]).inexact_penalty_share, None);
 }

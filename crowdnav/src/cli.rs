@@ -247,7 +247,7 @@ pub struct TableArgs {
     pub no_progress: bool,
     /// Run only shard K of N (K in 1..=N): of the table's episodes, numbered row by row with
     /// cases ascending, every N-th from the K-th; write shard.json and episodes.jsonl for
-    /// `crowdnav merge` (default directory: results/table-<robot>-shard-K-of-N).
+    /// `crowdnav merge` (default directory: `results/table-<robot>-shard-K-of-N`).
     #[arg(long, value_name = "K/N", value_parser = Shard::parse)]
     pub shard: Option<Shard>,
 }

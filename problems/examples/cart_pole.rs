@@ -1,7 +1,9 @@
 //! Cart-pole swing-up: a pole hanging from a cart (`th = 0` down, `th = PI` up) is swung up
 //! and balanced by a bounded force on the cart, on a track of bounded length. The dynamics
-//! are the frictionless cart-pole with a point mass at the pole's tip, discretised with one
-//! explicit Euler step per stage.
+//! are the frictionless cart-pole with a point mass at the pole's tip, written as time
+//! derivatives (`ode`) and discretised by the macro with one explicit Euler step per stage
+//! (`integrator = euler(dt)`). With `rk4(dt)` the same closed loop stopped at the iteration
+//! limit at every step and did not swing the pole up; the plant below steps the same Euler map.
 //!
 //! Run: `cargo run --release -p problems --example cart_pole`
 
@@ -19,17 +21,16 @@ ocp::ocp! {
         dt = 0.05, m_cart = 1.0, m_pole = 0.2, len = 0.5, g = 9.81, f_max = 8.0, p_max = 1.5,
         w_th = 10.0, w_p = 1.0, w_vel = 0.1, w_u = 0.01, w_term = 100.0
     }
-    dynamics {
+    ode {
         let s = th.sin();
         let c = th.cos();
         let den = m_cart + m_pole * s * s;
-        let acc = (f + m_pole * s * (len * w * w + g * c)) / den;
-        let alpha = -(f * c + m_pole * len * w * w * c * s + (m_cart + m_pole) * g * s) / (len * den);
-        p = p + dt * v;
-        th = th + dt * w;
-        v = v + dt * acc;
-        w = w + dt * alpha;
+        p = v;
+        th = w;
+        v = (f + m_pole * s * (len * w * w + g * c)) / den;
+        w = -(f * c + m_pole * len * w * w * c * s + (m_cart + m_pole) * g * s) / (len * den);
     }
+    integrator = euler(dt);
     stage_cost { w_th * (th - PI).powi(2) + w_p * p * p + w_vel * (v * v + w * w) + w_u * f * f }
     terminal_cost { w_term * ((th - PI).powi(2) + p * p + v * v + w * w) }
     bounds { f: -f_max..=f_max, p: -p_max..=p_max }

@@ -334,9 +334,13 @@ pub struct Subject {
     pub build: Builder,
 }
 
-/// The registry's controller `kind` for `robot`, with [`GAMMA`] where it has one.
+/// The registry's controller `kind` for `robot`, with [`GAMMA`] where it has one, as a robot
+/// runs it: within the real-time budget [`SOLVE_BUDGET`]
+/// ([`registry::real_time_settings`]).
 pub fn build_registry(robot: Robot, kind: Kind) -> Result<Box<dyn Controller>, RegistryError> {
-    registry::build(robot, kind, kind.uses_gamma().then_some(GAMMA))
+    let settings = registry::settings_for_kind(kind, registry::real_time_settings());
+    let gamma = kind.uses_gamma().then_some(GAMMA);
+    registry::build_tuned(robot, kind, gamma, &[], settings)
 }
 
 impl Subject {

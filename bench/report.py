@@ -119,6 +119,25 @@ def agreement_table(groups):
     return out
 
 
+def verdict_table(rows):
+    """Time and SQP iterations of our SQP by its verdict, beside warm IPOPT on the same
+    instances: how long a "yes" and a "no" take."""
+    out = ["| our SQP verdict | inst. | SQP iterations med | p99 | SQP med | SQP p99 "
+           "| IPOPT warm med | p99 | warm/SQP med | warm/SQP p99 |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for status in sorted({r["sqp"]["status"] for r in rows}):
+        sel = [r for r in rows if r["sqp"]["status"] == status]
+        it = [r["sqp"]["sqp_iterations"] for r in sel]
+        t = times(sel)
+        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "warm")}
+        out.append(
+            f"| {status} | {len(sel)} | {pct(it, 50):.0f} | {pct(it, 99):.0f} "
+            f"| {ms(s['sqp'][50])} | {ms(s['sqp'][99])} | {ms(s['warm'][50])} "
+            f"| {ms(s['warm'][99])} | {ratio(s['warm'][50], s['sqp'][50])} "
+            f"| {ratio(s['warm'][99], s['sqp'][99])} |")
+    return out
+
+
 def status_lines(rows):
     def count(key):
         c = {}
@@ -200,7 +219,9 @@ def section(args, ours, ipopt, groups):
               "either different local minima of the non-convex problem or the different "
               "tolerances (ours: the closed-loop stationarity 1e-4 and QP tolerance 1e-7; "
               "IPOPT: the `tol` above); the instances are not examined one by one here.", ""]
-    lines += ["Statuses over all instances:", ""]
+    lines += ["Time by verdict (wall time in ms; iterations of our SQP):", ""]
+    lines += verdict_table(rows)
+    lines += ["", "Statuses over all instances:", ""]
     lines += status_lines(rows)
     lines.append("")
     return "\n".join(lines)

@@ -158,6 +158,107 @@ pub struct OcpNlp<M: OcpModel> {
     row_src: Vec<usize>,
 }
 
+/// The rows of every safety line, from row `row` on, with the slacks of the softened ones from
+/// variable `slack` on; returns them with the number of rows and of variables.
+fn safety_rows(
+    lay: &ModelLayout,
+    d: &Dims,
+    mut row: usize,
+    mut slack: usize,
+) -> (Vec<SafetyRows>, usize, usize) {
+    let mut safety = Vec::new();
+    for s in lay.safety {
+        let rows = match s.kind {
+            SafetyKind::Gcbf { .. } => d.mo,
+            _ => d.n * d.mo,
+        };
+        safety.push(SafetyRows {
+            barrier: s.barrier,
+            kind: s.kind,
+            row,
+            slack,
+        });
+        if matches!(s.kind, SafetyKind::SoftDcbf { .. }) {
+            slack += d.n * d.mo;
+        }
+        row += rows;
+    }
+    (safety, row, slack)
+}
+
+/// A bound: the variable and its value.
+type BoundSource = (usize, Scalar);
+
+/// The lower and upper bounds, sorted by variable: input bounds at `k = 0..N-1`, state bounds
+/// at `k = 1..N`, and `zeta >= 0` on the variables `slacks`.
+fn bound_lists(
+    lay: &ModelLayout,
+    d: &Dims,
+    slacks: std::ops::Range<usize>,
+) -> Result<(Vec<BoundSource>, Vec<BoundSource>), ModelError> {
+    let mut lower = Vec::new();
+    let mut upper = Vec::new();
+    for k in 0..=d.n {
+        let lists: [(&[crate::model::Bound], usize, bool); 2] = [
+            (lay.input_bounds, d.nx, k < d.n),
+            (lay.state_bounds, 0, k >= 1),
+        ];
+        for (bounds, off, active) in lists {
+            if !active {
+                continue;
+            }
+            for b in bounds {
+                let v = k * d.nxu + off + b.index;
+                if let Some(l) = b.lower {
+                    lower.push((v, l));
+                }
+                if let Some(u) = b.upper {
+                    upper.push((v, u));
+                }
+            }
+        }
+    }
+    lower.extend(slacks.map(|v| (v, Scalar::Const(0.0))));
+    lower.sort_by_key(|e| e.0);
+    upper.sort_by_key(|e| e.0);
+    if lower.windows(2).any(|w| w[0].0 == w[1].0) || upper.windows(2).any(|w| w[0].0 == w[1].0) {
+        return Err(ModelError("a component is bounded twice on the same side"));
+    }
+    Ok((lower, upper))
+}
+
+impl Scratch {
+    /// Buffers for the largest function of `model` and for every barrier evaluation.
+    fn new<M: OcpModel>(model: &M, d: &Dims, nb: usize) -> Self {
+        let maxf = |sel: fn(&crate::model::FnInfo) -> usize| {
+            let mut fns = vec![
+                StageFn::Dynamics,
+                StageFn::StageCost,
+                StageFn::TerminalCost,
+                StageFn::Path,
+                StageFn::StatePath,
+            ];
+            fns.extend((0..nb).map(StageFn::Barrier));
+            fns.iter().map(|&f| sel(model.info(f))).max().unwrap_or(0)
+        };
+        let calls = (d.n + 1) * d.mo;
+        let mut hjoff = vec![0];
+        for b in 0..nb {
+            let last = hjoff[b];
+            hjoff.push(last + calls * model.info(StageFn::Barrier(b)).jacobian.nnz());
+        }
+        Scratch {
+            v: vec![0.0; maxf(|i| i.outputs)],
+            j: vec![0.0; maxf(|i| i.jacobian.nnz())],
+            h: vec![0.0; maxf(|i| i.hessian.nnz())],
+            hv: vec![0.0; nb * calls],
+            hj: vec![0.0; hjoff[nb]],
+            hw: vec![0.0; nb * calls],
+            hjoff,
+        }
+    }
+}
+
 impl<M: OcpModel> OcpNlp<M> {
     /// Transcribes a model; checks its declarations. Parameters start at zero.
     pub fn new(model: M) -> Result<Self, ModelError> {
@@ -176,87 +277,14 @@ impl<M: OcpModel> OcpNlp<M> {
         let out = |f| model.info(f).outputs;
         let (n_path, n_spath) = (out(StageFn::Path), out(StageFn::StatePath));
         let m_eq = nx * (n + 1);
-        // Inequality rows.
-        let mut row = m_eq + n * n_path + n * n_spath;
-        let mut slack0 = n * d.nxu + nx;
-        let first_slack = slack0;
-        let mut safety = Vec::new();
-        for s in lay.safety {
-            let rows = match s.kind {
-                SafetyKind::Gcbf { .. } => d.mo,
-                _ => n * d.mo,
-            };
-            let slack = slack0;
-            if matches!(s.kind, SafetyKind::SoftDcbf { .. }) {
-                slack0 += n * d.mo;
-            }
-            safety.push(SafetyRows {
-                barrier: s.barrier,
-                kind: s.kind,
-                row,
-                slack,
-            });
-            row += rows;
-        }
-        let (nvar, m) = (slack0, row);
-        // Bounds.
-        let mut lower = Vec::new();
-        let mut upper = Vec::new();
-        for k in 0..=n {
-            let lists: [(&[crate::model::Bound], usize, bool); 2] =
-                [(lay.input_bounds, nx, k < n), (lay.state_bounds, 0, k >= 1)];
-            for (bounds, off, active) in lists {
-                if !active {
-                    continue;
-                }
-                for b in bounds {
-                    let v = k * d.nxu + off + b.index;
-                    if let Some(l) = b.lower {
-                        lower.push((v, l));
-                    }
-                    if let Some(u) = b.upper {
-                        upper.push((v, u));
-                    }
-                }
-            }
-        }
-        for v in first_slack..nvar {
-            lower.push((v, Scalar::Const(0.0)));
-        }
-        lower.sort_by_key(|e| e.0);
-        upper.sort_by_key(|e| e.0);
-        if lower.windows(2).any(|w| w[0].0 == w[1].0) || upper.windows(2).any(|w| w[0].0 == w[1].0)
-        {
-            return Err(ModelError("a component is bounded twice on the same side"));
-        }
+        let first_row = m_eq + n * n_path + n * n_spath;
+        let first_slack = n * d.nxu + nx;
+        let (safety, m, nvar) = safety_rows(lay, &d, first_row, first_slack);
+        let (lower, upper) = bound_lists(lay, &d, first_slack..nvar)?;
         let mut blocks: Vec<_> = (0..n).map(|k| k * d.nxu..(k + 1) * d.nxu).collect();
         blocks.push(n * d.nxu..n * d.nxu + nx);
         blocks.extend((first_slack..nvar).map(|v| v..v + 1));
-        let maxf = |sel: fn(&crate::model::FnInfo) -> usize| {
-            let mut fns = vec![
-                StageFn::Dynamics,
-                StageFn::StageCost,
-                StageFn::TerminalCost,
-                StageFn::Path,
-                StageFn::StatePath,
-            ];
-            fns.extend((0..nb).map(StageFn::Barrier));
-            fns.iter().map(|&f| sel(model.info(f))).max().unwrap_or(0)
-        };
-        let mut hjoff = vec![0];
-        for b in 0..nb {
-            let last = hjoff[b];
-            hjoff.push(last + (n + 1) * d.mo * model.info(StageFn::Barrier(b)).jacobian.nnz());
-        }
-        let sc = Scratch {
-            v: vec![0.0; maxf(|i| i.outputs)],
-            j: vec![0.0; maxf(|i| i.jacobian.nnz())],
-            h: vec![0.0; maxf(|i| i.hessian.nnz())],
-            hv: vec![0.0; nb * (n + 1) * d.mo],
-            hj: vec![0.0; hjoff[nb]],
-            hw: vec![0.0; nb * (n + 1) * d.mo],
-            hjoff,
-        };
+        let sc = Scratch::new(&model, &d, nb);
         let par = Params {
             x_init: vec![0.0; nx],
             p: vec![0.0; lay.np()],

@@ -1,33 +1,13 @@
 //! The `crowdnav` binary: bad input gives one message on stderr and exit code 2; results do not
 //! depend on the number of workers.
 
+mod common;
+
+use common::{crowdnav, crowdnav_ok};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn crowdnav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdnav"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-/// Runs the binary and checks that it succeeded, showing its stderr otherwise.
-fn crowdnav_ok(args: &[&str]) -> Output {
-    let out = crowdnav(args);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("crowdnav-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+    common::scratch("cli", name)
 }
 
 fn assert_bad_input(args: &[&str], needle: &str) {

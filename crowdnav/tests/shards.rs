@@ -1,26 +1,10 @@
 //! `table --shard K/N` and `merge`: four shards merge into the table an unsharded run writes,
 //! and shards that are missing, given twice, unfinished or of another table are refused.
 
+mod common;
+
+use common::{crowdnav, crowdnav_ok};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn crowdnav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdnav"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn crowdnav_ok(args: &[&str]) -> Output {
-    let out = crowdnav(args);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 /// Runs `args` and checks that it is refused as bad input with `needle` in its one-line
 /// message.
@@ -37,10 +21,7 @@ fn assert_refused(args: &[&str], needle: &str) {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("crowdnav-shards-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+    common::scratch("shards", name)
 }
 
 fn s(p: &Path) -> &str {

@@ -6,6 +6,7 @@ mod common;
 
 use common::{standing, DT};
 use problems::controller::{Action, BrakeReason, Decision, Human, Observation, RobotState};
+use problems::fuzz::{set_observation_field, OBSERVATION_FIELDS};
 use problems::registry::{self, Kind, Robot};
 
 fn robot() -> RobotState {
@@ -28,23 +29,11 @@ fn obs(humans: &[Human]) -> Observation<'_> {
     }
 }
 
-/// The observation with field `field` of the robot, the goal or the time step set to `value`.
+/// The observation with field `field` of the robot, the goal or the time step
+/// ([`OBSERVATION_FIELDS`]) set to `value`.
 fn spoiled(obs: Observation<'_>, field: usize, value: f64) -> Observation<'_> {
     let mut o = obs;
-    let r = &mut o.robot;
-    match field {
-        0 => r.position[0] = value,
-        1 => r.position[1] = value,
-        2 => r.velocity[0] = value,
-        3 => r.velocity[1] = value,
-        4 => r.heading = value,
-        5 => r.speed = value,
-        6 => r.radius = value,
-        7 => r.v_pref = value,
-        8 => o.goal[0] = value,
-        9 => o.goal[1] = value,
-        _ => o.time_step = value,
-    }
+    set_observation_field(&mut o.robot, &mut o.goal, &mut o.time_step, field, value);
     o
 }
 
@@ -76,7 +65,7 @@ fn every_non_finite_robot_field_brakes_every_controller() {
             let mut c = registry::build(robot_model, kind, gamma).expect("controller");
             let good = c.act(&obs(&humans));
             assert_eq!(good.brake_reason, None, "{robot_model:?} {}", kind.name());
-            for field in 0..11 {
+            for field in 0..OBSERVATION_FIELDS {
                 for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                     let d = c.act(&spoiled(obs(&humans), field, value));
                     let what = format!("{robot_model:?} {}, field {field} = {value}", kind.name());

@@ -31,7 +31,9 @@
 
 mod scenes;
 
-pub use scenes::{generate, normal, spoil, Scenario, Scene};
+pub use scenes::{
+    generate, normal, set_observation_field, spoil, Scenario, Scene, OBSERVATION_FIELDS,
+};
 
 use crate::controller::{Action, BrakeReason, Controller, Decision};
 use crate::registry::{self, Kind, RegistryError, Robot, SOLVE_BUDGET};

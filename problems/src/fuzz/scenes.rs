@@ -261,23 +261,41 @@ fn spoil_human(rng: &mut Rng, s: &mut Scenario, i: usize) {
     s.expect = Some(BrakeReason::NonFiniteHuman(i));
 }
 
+/// The scalar fields of an observation other than its humans: the robot's position (0, 1),
+/// velocity (2, 3), heading (4), speed (5), radius (6) and preferred speed (7), the goal
+/// (8, 9) and the time step (10).
+pub const OBSERVATION_FIELDS: usize = 11;
+
+/// Sets field `field` (see [`OBSERVATION_FIELDS`]; past the last, the time step) of an
+/// observation's robot state, goal and time step to `value`.
+pub fn set_observation_field(
+    robot: &mut RobotState,
+    goal: &mut [f64; 2],
+    time_step: &mut f64,
+    field: usize,
+    value: f64,
+) {
+    let r = robot;
+    match field {
+        0 => r.position[0] = value,
+        1 => r.position[1] = value,
+        2 => r.velocity[0] = value,
+        3 => r.velocity[1] = value,
+        4 => r.heading = value,
+        5 => r.speed = value,
+        6 => r.radius = value,
+        7 => r.v_pref = value,
+        8 => goal[0] = value,
+        9 => goal[1] = value,
+        _ => *time_step = value,
+    }
+}
+
 /// Sets one field of the robot's state, of the goal or the time step to a non-finite value.
 fn spoil_robot(rng: &mut Rng, s: &mut Scenario) {
     let v = non_finite(rng);
-    let r = &mut s.robot;
-    match rng.below(11) {
-        0 => r.position[0] = v,
-        1 => r.position[1] = v,
-        2 => r.velocity[0] = v,
-        3 => r.velocity[1] = v,
-        4 => r.heading = v,
-        5 => r.speed = v,
-        6 => r.radius = v,
-        7 => r.v_pref = v,
-        8 => s.goal[0] = v,
-        9 => s.goal[1] = v,
-        _ => s.time_step = v,
-    }
+    let field = rng.below(OBSERVATION_FIELDS);
+    set_observation_field(&mut s.robot, &mut s.goal, &mut s.time_step, field, v);
     s.expect = Some(BrakeReason::InvalidObservation);
 }
 

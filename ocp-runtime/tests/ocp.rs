@@ -179,32 +179,15 @@ fn ocp_solutions_satisfy_kkt_and_model() {
 /// row needs h(x_1) >= 0.27 but braking at a_max still loses 0.18 m, so h(x_1) <= 0.12.
 #[test]
 fn unsatisfiable_hard_cbf_is_infeasible_and_soft_is_solved() {
-    let setup = |kind: Kind| {
-        let mut s = solver(kind, SqpSettings::default());
-        s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
-        s.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
-        for k in 0..=N {
-            for i in 0..M {
-                // One human in the way, the others far off.
-                let o = if i == 0 {
-                    [0.9, 0.0, 0.3]
-                } else {
-                    [-20.0, 10.0 * i as f64, 0.3]
-                };
-                s.set_obstacle(k, i, &o).unwrap();
-            }
-        }
-        s
-    };
-    let mut hard = setup(Kind::Dcbf);
+    let mut hard = human_ahead(Kind::Dcbf);
     let r = hard.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
     assert!(r.kkt.feasibility > 1e-3);
     // D-GCBF is hard too: h(x_1) >= 0.7 * 0.3 cannot hold either.
-    let mut ours = setup(Kind::Ours);
+    let mut ours = human_ahead(Kind::Ours);
     let r = ours.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
-    let mut soft = setup(Kind::Scmpc);
+    let mut soft = human_ahead(Kind::Scmpc);
     let r = soft.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     assert!(soft.slacks().iter().any(|&z| z > 1e-3));
@@ -760,8 +743,8 @@ fn the_initial_distance_is_the_smallest_stage_zero_barrier() {
     assert_eq!(dcbf.initial_distance(), None);
 }
 
-/// The hard D-CBF with a human right ahead of a robot at 1 m/s (see
-/// `unsatisfiable_hard_cbf_is_infeasible_and_soft_is_solved`).
+/// A robot at 1 m/s with one human 0.9 m right ahead (the hard D-CBF cannot hold) and the
+/// other obstacles far off.
 fn human_ahead(kind: Kind) -> OcpSolver<Di> {
     let mut s = solver(kind, SqpSettings::default());
     s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();

@@ -416,7 +416,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             // A normal step that does not lower the merit at an infeasible point: the
             // violation is judged by the elastic phase instead.
             if inf_violation(&self.c, self.shape.m_eq) > st.tol_feasibility {
-                self.f = f_start;
                 it.force_elastic = true;
                 return StepOutcome::Elastic;
             }

@@ -135,6 +135,23 @@ fn plan_table(a: &TableArgs) -> Result<TablePlan, CliError> {
     })
 }
 
+/// The episodes of a `table` command, for callers that want the records rather than the
+/// files (the Python package): every check of `crowdnav table` first, with its messages, then
+/// every row on every case, nothing written. Returns the settings `settings.json` would record
+/// and the rows' results, from which [`report::cases_jsonl`] writes `cases.jsonl`. A sharded
+/// command (`--shard`) is refused: its share is for `merge`, which `crowdnav table` serves.
+pub fn table_results(a: &TableArgs) -> Result<(TableSettings, Vec<table::RowResult>), CliError> {
+    if let Some(s) = a.shard {
+        return Err(CliError::input(format!(
+            "--shard {s}: a shard is run by `crowdnav table`, which writes it for `merge`"
+        )));
+    }
+    let p = plan_table(a)?;
+    let results =
+        table::run_table(&p.config, &p.rows, p.cases, p.jobs, !a.no_progress).map_err(run_error)?;
+    Ok((p.settings, results))
+}
+
 /// Creates `dir` and its [`output::INCOMPLETE`] marker.
 fn start_dir(dir: &Path) -> Result<(), CliError> {
     output::prepare_dir(dir).map_err(|e| io_error("to output directory", dir, e))?;

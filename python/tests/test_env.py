@@ -89,7 +89,10 @@ def test_a_timeout_truncates():
         _, reward, terminated, truncated, info = env.step(cm.Action("brake", 0.0, 0.0))
         steps += 1
     assert truncated and not terminated and info["episode_outcome"] == "timeout" and reward == 0.0
-    assert steps == info["steps"] == 121
+    # The step that starts at the time limit less one second (24 s) times out; 0.2 s added up
+    # 120 times falls just short of 24, so it is the 122nd.
+    assert steps == info["steps"] == 122
+    assert abs(info["time"] - 24.4) < 1e-9
 
 
 def test_actions_of_every_form():

@@ -99,7 +99,7 @@ def test_a_bad_table_raises_the_command_lines_message(cli, tmp_path, kwargs, fla
         ([0.0] * 9, [[0.0] * 4], "shape \\(n, 5\\)"),
         ([0.0] * 9, [0.0] * 5, "shape \\(n, 5\\)"),
         (["a"] * 9, [], "must be numbers"),
-        ([0.0] * 9, None, "must be numbers"),
+        ([0.0] * 9, None, "shape \\(n, 5\\)"),
     ],
 )
 def test_an_observation_of_the_wrong_shape_raises(robot, humans, message):

@@ -11,9 +11,7 @@ use pyo3::prelude::*;
 /// returns the texts of `settings.json`, `cases.jsonl` and `summary.csv` that it would write.
 #[pyfunction]
 pub fn run_table(py: Python<'_>, args: Vec<String>) -> PyResult<(String, String, String)> {
-    let argv: Vec<String> = std::iter::once("table".to_string())
-        .chain(args)
-        .collect();
+    let argv: Vec<String> = std::iter::once("table".to_string()).chain(args).collect();
     let cli: Cli = parse(&argv).map_err(py_error)?;
     let Command::Table(table) = cli.command else {
         return Err(py_error(CliError::failure("not a table command")));

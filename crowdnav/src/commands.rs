@@ -392,3 +392,41 @@ fn budget_text(budget_ms: Option<f64>) -> String {
         .map(|ms| format!(", budget {ms} ms per step"))
         .unwrap_or_default()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn table_args(args: &[&str]) -> TableArgs {
+        let argv = ["crowdnav", "table"]
+            .into_iter()
+            .chain(args.iter().copied());
+        match cli::Cli::try_parse_from(argv).map(|c| c.command) {
+            Ok(Command::Table(a)) => a,
+            other => panic!("not a table command: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn table_results_runs_the_table_without_writing() {
+        let a = table_args(&["--controllers", "ORCA", "--cases", "2", "--jobs", "1"]);
+        let (settings, results) = table_results(&a).expect("runs");
+        assert_eq!((settings.cases, settings.rows.len()), (2, 1));
+        assert_eq!(results.len(), 1);
+        let cases: Vec<u32> = results[0].episodes.iter().map(|(c, _)| *c).collect();
+        assert_eq!(cases, [0, 1]);
+    }
+
+    #[test]
+    fn table_results_checks_as_table_does_and_refuses_a_shard() {
+        let e = table_results(&table_args(&["--controllers", "ORCA,orca"])).unwrap_err();
+        assert_eq!(
+            (e.code, e.message.as_str()),
+            (2, "--controllers lists ORCA twice")
+        );
+        let e = table_results(&table_args(&["--shard", "1/2"])).unwrap_err();
+        assert_eq!(e.code, 2);
+        assert!(e.message.starts_with("--shard 1/2: "), "{}", e.message);
+    }
+}

@@ -152,6 +152,11 @@ class CrowdNavEnv:
             return action.kind, float(action.x), float(action.y)
         if hasattr(action, "vx") and hasattr(action, "vy"):
             return "velocity", float(action.vx), float(action.vy)
+        if hasattr(action, "v") and hasattr(action, "r"):
+            raise InvalidInput(
+                "CrowdNav's ActionRot turns by r before it moves, which this environment's "
+                "unicycle does not: give Action('unicycle', v, omega) with omega = r / time_step"
+            )
         try:
             x, y = (float(v) for v in np.asarray(action, dtype=np.float64).reshape(-1))
         except (TypeError, ValueError) as e:

@@ -109,3 +109,5 @@ def test_actions_of_every_form():
         env.step(cm.Action("teleport", 0.0, 0.0))
     with pytest.raises(cm.InvalidInput):
         env.step("fast")
+    with pytest.raises(cm.InvalidInput, match="ActionRot"):
+        env.step(cm.ActionRot(0.5, 0.1))

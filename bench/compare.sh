@@ -13,7 +13,8 @@
 #   --docs            write the tables into docs/performance.md, section
 #                     "Solvers side by side (closed-loop instances)"
 #
-# Steps: builds and runs crowdnav's `solver-bench` (closed loop, recording, our timings), runs
+# Steps: builds and runs the `bench` crate's `solver-bench` (closed loop of the registry's
+# controllers, recording every solve, our timings), runs
 # codegen/bench_ipopt.py on the recorded instances, then bench/report.py prints the tables.
 # Outputs go to bench/out/ (instances.json, ours.json, ipopt.json, report.md).
 # Cargo uses $CARGO_TARGET_DIR, default <repo>/target-bench. Needs codegen/.venv; when it is
@@ -50,7 +51,7 @@ OUT="$ROOT/bench/out"
 mkdir -p "$OUT"
 
 REVISION="git $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . ':!docs' 2>/dev/null || echo ' with uncommitted changes in the tree')"
-cargo build --release -p crowdnav --bin solver-bench
+cargo build --release -p bench --bin solver-bench
 LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
 "$CARGO_TARGET_DIR/release/solver-bench" --cases "$CASES" --repeat "$REPEAT" \
     --instances "$OUT/instances.json" --timings "$OUT/ours.json" | tee "$OUT/solver-bench.txt"

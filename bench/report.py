@@ -4,7 +4,7 @@
                            [--command CMD] [--load-before L] [--load-after L]
                            [--docs docs/performance.md]
 
-OURS.json is written by `solver-bench` (crowdnav/src/bin/solver-bench.rs), IPOPT.json by
+OURS.json is written by `solver-bench` (bench/src/main.rs), IPOPT.json by
 codegen/bench_ipopt.py on the instances solver-bench wrote. Prints, per robot x controller and
 overall, the median and p99 wall time per solver (our SQP and RTI: median over the replays of
 each instance; IPOPT warm and cold: IPOPT's t_wall_total, median over its repeats), the ratios
@@ -180,11 +180,10 @@ def section(args, ours, ipopt, groups):
         "",
         f"Setting: closed-loop CrowdNav episodes (test cases 0..{ours['cases'] - 1}, 5 humans, "
         f"time step 0.2 s, N = 10) for both robots and the four MPC controllers "
-        f"(gamma = {ours['gamma']:.2f} where the controller has one), driven by `OcpSolver` as in "
-        "`problems/src/mpc.rs` (shifted warm start, constant-velocity prediction with the registry's prediction spread "
-        "(`problems::prediction`), brake and cold "
-        "restart after a failure; without the unicycle's rest escape, so that every step is one "
-        f"solve). Every MPC instance met ({len(rows)}, of which {cold_starts} "
+        f"(gamma = {ours['gamma']:.2f} where the controller has one), each the registry's own "
+        "`MpcController` (shifted warm start, constant-velocity prediction with the registry's "
+        "prediction spread, brake and cold restart after a failure, stall escape), every solve "
+        f"it makes recorded through its `SolveHook`. Every MPC instance met ({len(rows)}, of which {cold_starts} "
         "cold starts) is solved by each solver from the same starting point: the shifted primal "
         "point and multipliers our solver started from in closed loop (IPOPT warm: "
         "`warm_start_init_point yes`, multipliers in CasADi's signs), or the cold initial guess "

@@ -5,15 +5,16 @@
 
 use crate::checked::{BoundSpec, Field, SafetySpec};
 use crate::ctxt::Ctxt;
+use crate::decls::{declarations, Decls};
 use crate::degree::{relative_degree, DynamicsSparsity};
 use crate::diff::Diff;
 use crate::ir::{Graph, Id, Var};
-use crate::items::{bound, default_value, safety};
+use crate::items::{bound, safety};
 use crate::keyword::Keyword;
 use crate::lower::{int_literal, Context, Scope, Sym, Symbols};
-use crate::names::{constant, did_you_mean};
+use crate::names::did_you_mean;
 use crate::ode;
-use crate::parse::{Block, Decl, Header, Section, Spec, Stmt};
+use crate::parse::{Block, Header, Section, Spec, Stmt};
 use quote::ToTokens;
 use syn::{BinOp, Expr, Ident};
 
@@ -73,195 +74,60 @@ pub struct Model {
     pub safety: Vec<SafetySpec>,
 }
 
-struct Decls {
-    syms: Symbols,
-    states: Vec<String>,
-    /// Each state's name as declared in `states { .. }`, for errors about that state.
-    state_idents: Vec<Ident>,
-    inputs: Vec<String>,
-    params: Vec<String>,
-    stage_params: Vec<String>,
-    param_decls: Vec<(String, usize)>,
-    stage_param_decls: Vec<(String, usize)>,
-    param_fields: Vec<Field>,
-    stage_param_fields: Vec<Field>,
-    obstacles: usize,
-    obstacle_fields: Vec<String>,
-    obstacle_idents: Vec<Ident>,
-}
-
 /// Checks and lowers a spec. On error the header comes back for the fallback output.
 pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
     let cx = Ctxt::default();
     let Spec { header, sections } = spec;
-    // Section bookkeeping: duplicates and missing required sections.
-    let mut seen: Vec<Keyword> = Vec::new();
-    for key in sections.iter().filter_map(Section::unique_key) {
-        if seen.contains(&key.kind) {
-            cx.error(key, format!("duplicate section `{key}`"));
-        } else {
-            seen.push(key.kind);
-        }
-    }
-    for r in Keyword::REQUIRED {
-        match r.alternative() {
-            _ if seen.contains(&r) => {}
-            Some(a) if seen.contains(&a) => {}
-            Some(a) => cx.error(
-                &header.name,
-                format!("missing required section `{r}` (or `{a}` with an `integrator`)"),
-            ),
-            None => cx.error(&header.name, format!("missing required section `{r}`")),
-        }
-    }
-    let find = |kind: Keyword| {
-        sections
-            .iter()
-            .find(|s| s.unique_key().is_some_and(|k| k.kind == kind))
-    };
-    let horizon = match find(Keyword::Horizon) {
-        Some(Section::Setting(_, e)) => match int_literal(e) {
-            Some(n) if n >= 1 => n as usize,
-            _ => {
-                cx.error(e, "the horizon must be an integer literal >= 1");
-                1
-            }
-        },
-        _ => 1,
-    };
+    check_sections(&cx, &header, &sections);
+    let horizon = horizon(&cx, &sections);
     let decls = declarations(&cx, &sections);
     let mut g = Graph::default();
     let mut diff = Diff::default();
+    let dynamics = step_map(&cx, &mut g, &mut diff, &sections, &decls);
+    let zero = g.constant(0.0);
     let scope = |context, what: &str| Scope {
         syms: &decls.syms,
         lets: Vec::new(),
         context,
         what: what.to_string(),
     };
-    let dynamics = step_map(&cx, &mut g, &mut diff, &sections, &decls);
-    let zero = g.constant(0.0);
-    let stage_cost = match find(Keyword::StageCost) {
-        Some(Section::Block(key, b)) => {
-            cost(&cx, &mut g, scope(Context::Stage, "stage cost"), key, b)
-        }
+    let mut block_cost = |kind, context, what: &str| match find(&sections, kind) {
+        Some(Section::Block(key, b)) => cost(&cx, &mut g, scope(context, what), key, b),
         _ => None,
-    }
+    };
+    let stage_cost = block_cost(Keyword::StageCost, Context::Stage, "stage cost").unwrap_or(zero);
+    let terminal_cost = block_cost(
+        Keyword::TerminalCost,
+        Context::Terminal,
+        "the terminal cost",
+    )
     .unwrap_or(zero);
-    let terminal_cost = match find(Keyword::TerminalCost) {
-        Some(Section::Block(key, b)) => cost(
-            &cx,
-            &mut g,
-            scope(Context::Terminal, "the terminal cost"),
-            key,
-            b,
-        ),
-        _ => None,
-    }
-    .unwrap_or(zero);
-    let (mut path, mut state_path) = (Vec::new(), Vec::new());
-    let mut path_text = (Vec::new(), Vec::new());
-    if let Some(Section::Block(_, b)) = find(Keyword::Path) {
-        let mut sc = scope(Context::Stage, "path");
-        for (row, text) in path_rows(&cx, &mut g, &mut sc, b) {
-            if diff.leaves(&g, row).iter().any(|v| matches!(v, Var::U(_))) {
-                path.push(row);
-                path_text.0.push(text);
-            } else {
-                state_path.push(row);
-                path_text.1.push(text);
-            }
+    let paths = match find(&sections, Keyword::Path) {
+        Some(Section::Block(_, b)) => {
+            let rows = path_rows(&cx, &mut g, &mut scope(Context::Stage, "path"), b);
+            split_path_rows(&mut g, &mut diff, rows)
         }
-    }
-    let mut barriers: Vec<(String, Id)> = Vec::new();
-    let mut barrier_idents: Vec<&Ident> = Vec::new();
-    for s in &sections {
-        let Section::Barrier(name, b) = s else {
-            continue;
-        };
-        let what = format!("barrier `{name}`");
-        let lowered = cost(&cx, &mut g, scope(Context::Barrier, &what), name, b);
-        if barrier_idents.contains(&name) {
-            cx.error(name, format!("duplicate barrier `{name}`"));
-            continue;
-        }
-        let h = lowered.unwrap_or(zero);
-        if lowered.is_some() && !diff.leaves(&g, h).iter().any(|v| matches!(v, Var::X(_))) {
-            cx.error(
-                name,
-                format!("barrier `{name}` does not depend on any state"),
-            );
-        }
-        barrier_idents.push(name);
-        barriers.push((name.to_string(), h));
-    }
-    let (mut input_bounds, mut state_bounds) = (Vec::new(), Vec::new());
-    if let Some(Section::Bounds(_, items)) = find(Keyword::Bounds) {
-        let mut done: Vec<String> = Vec::new();
-        for (name, e) in items {
-            let Some((is_input, b)) = bound(&cx, &decls.syms, name, e) else {
-                continue;
-            };
-            if done.contains(&name.to_string()) {
-                cx.error(name, format!("duplicate bounds for `{name}`"));
-                continue;
-            }
-            done.push(name.to_string());
-            if is_input {
-                input_bounds.push(b)
-            } else {
-                state_bounds.push(b)
-            }
-        }
-    }
-    // Relative degrees need complete dynamics.
-    let mut degrees = vec![1; barriers.len()];
-    if let Some(f) = &dynamics {
-        let nx = decls.states.len();
-        let nu = decls.inputs.len();
-        let sp = DynamicsSparsity {
-            fx: f
-                .iter()
-                .map(|&r| {
-                    (0..nx)
-                        .filter(|&j| has(&mut diff, &mut g, r, Var::X(j)))
-                        .collect()
-                })
-                .collect(),
-            fu: f
-                .iter()
-                .map(|&r| (0..nu).any(|j| has(&mut diff, &mut g, r, Var::U(j))))
-                .collect(),
-        };
-        for (b, (name, h)) in barriers.iter().enumerate() {
-            let reads: Vec<usize> = (0..nx)
-                .filter(|&j| has(&mut diff, &mut g, *h, Var::X(j)))
-                .collect();
-            match relative_degree(&sp, &reads) {
-                Some(d) => degrees[b] = d,
-                None if !reads.is_empty() => cx.error(
-                    barrier_idents[b],
-                    format!("barrier `{name}` never depends on the input through the dynamics"),
-                ),
-                None => {}
-            }
-        }
-    }
+        _ => Paths::default(),
+    };
+    let (barriers, barrier_idents) = barriers(&cx, &mut g, &mut diff, &sections, &decls.syms);
+    let (input_bounds, state_bounds) = bounds(&cx, &sections, &decls.syms);
+    let degrees = degrees(
+        &cx,
+        &mut g,
+        &mut diff,
+        dynamics.as_deref(),
+        &decls,
+        &barriers,
+        &barrier_idents,
+    );
     let names: Vec<&str> = barriers.iter().map(|(n, _)| n.as_str()).collect();
     let mut safeties = Vec::new();
     for s in &sections {
         let Section::Safety(key, args, parens) = s else {
             continue;
         };
-        if let Some(sf) = safety(
-            &cx,
-            &decls.syms,
-            (key, args, *parens),
-            &names,
-            &degrees,
-            horizon,
-        ) {
-            safeties.push(sf);
-        }
+        let line = (key, args.as_slice(), *parens);
+        safeties.extend(safety(&cx, &decls.syms, line, &names, &degrees, horizon));
     }
     if let Err(e) = cx.finish() {
         return Err((header, e));
@@ -285,9 +151,9 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
         dynamics: dynamics.unwrap_or_default(),
         stage_cost,
         terminal_cost,
-        path,
-        state_path,
-        path_text,
+        path: paths.path,
+        state_path: paths.state_path,
+        path_text: (paths.path_text, paths.state_path_text),
         barriers,
         degrees,
         input_bounds,
@@ -296,130 +162,180 @@ pub fn check(spec: Spec) -> Result<Model, (Header, syn::Error)> {
     })
 }
 
+/// The section of a kind that may appear once (the first, if repeated: reported).
+fn find(sections: &[Section], kind: Keyword) -> Option<&Section> {
+    sections
+        .iter()
+        .find(|s| s.unique_key().is_some_and(|k| k.kind == kind))
+}
+
+/// Reports repeated sections and missing required ones.
+fn check_sections(cx: &Ctxt, header: &Header, sections: &[Section]) {
+    let mut seen: Vec<Keyword> = Vec::new();
+    for key in sections.iter().filter_map(Section::unique_key) {
+        if seen.contains(&key.kind) {
+            cx.error(key, format!("duplicate section `{key}`"));
+        } else {
+            seen.push(key.kind);
+        }
+    }
+    for r in Keyword::REQUIRED {
+        match r.alternative() {
+            _ if seen.contains(&r) => {}
+            Some(a) if seen.contains(&a) => {}
+            Some(a) => cx.error(
+                &header.name,
+                format!("missing required section `{r}` (or `{a}` with an `integrator`)"),
+            ),
+            None => cx.error(&header.name, format!("missing required section `{r}`")),
+        }
+    }
+}
+
+/// The horizon `N` (1 when missing or invalid: reported).
+fn horizon(cx: &Ctxt, sections: &[Section]) -> usize {
+    match find(sections, Keyword::Horizon) {
+        Some(Section::Setting(_, e)) => match int_literal(e) {
+            Some(n) if n >= 1 => n as usize,
+            _ => {
+                cx.error(e, "the horizon must be an integer literal >= 1");
+                1
+            }
+        },
+        _ => 1,
+    }
+}
+
+/// The path rows, split by whether they read an input, each with its source text.
+#[derive(Default)]
+struct Paths {
+    path: Vec<Id>,
+    path_text: Vec<String>,
+    state_path: Vec<Id>,
+    state_path_text: Vec<String>,
+}
+
+fn split_path_rows(g: &mut Graph, diff: &mut Diff, rows: Vec<(Id, String)>) -> Paths {
+    let mut p = Paths::default();
+    for (row, text) in rows {
+        if diff.leaves(g, row).iter().any(|v| matches!(v, Var::U(_))) {
+            p.path.push(row);
+            p.path_text.push(text);
+        } else {
+            p.state_path.push(row);
+            p.state_path_text.push(text);
+        }
+    }
+    p
+}
+
+/// Every `barrier` section, lowered: name and expression, and the name as written.
+fn barriers<'s>(
+    cx: &Ctxt,
+    g: &mut Graph,
+    diff: &mut Diff,
+    sections: &'s [Section],
+    syms: &Symbols,
+) -> (Vec<(String, Id)>, Vec<&'s Ident>) {
+    let zero = g.constant(0.0);
+    let mut barriers: Vec<(String, Id)> = Vec::new();
+    let mut idents: Vec<&Ident> = Vec::new();
+    for s in sections {
+        let Section::Barrier(name, b) = s else {
+            continue;
+        };
+        let sc = Scope {
+            syms,
+            lets: Vec::new(),
+            context: Context::Barrier,
+            what: format!("barrier `{name}`"),
+        };
+        let lowered = cost(cx, g, sc, name, b);
+        if idents.contains(&name) {
+            cx.error(name, format!("duplicate barrier `{name}`"));
+            continue;
+        }
+        let h = lowered.unwrap_or(zero);
+        if lowered.is_some() && !diff.leaves(g, h).iter().any(|v| matches!(v, Var::X(_))) {
+            cx.error(
+                name,
+                format!("barrier `{name}` does not depend on any state"),
+            );
+        }
+        idents.push(name);
+        barriers.push((name.to_string(), h));
+    }
+    (barriers, idents)
+}
+
+/// The `bounds` section: input bounds, then state bounds; a name bounded twice is reported.
+fn bounds(cx: &Ctxt, sections: &[Section], syms: &Symbols) -> (Vec<BoundSpec>, Vec<BoundSpec>) {
+    let (mut input_bounds, mut state_bounds) = (Vec::new(), Vec::new());
+    let Some(Section::Bounds(_, items)) = find(sections, Keyword::Bounds) else {
+        return (input_bounds, state_bounds);
+    };
+    let mut done: Vec<String> = Vec::new();
+    for (name, e) in items {
+        let Some((is_input, b)) = bound(cx, syms, name, e) else {
+            continue;
+        };
+        if done.contains(&name.to_string()) {
+            cx.error(name, format!("duplicate bounds for `{name}`"));
+            continue;
+        }
+        done.push(name.to_string());
+        if is_input {
+            input_bounds.push(b)
+        } else {
+            state_bounds.push(b)
+        }
+    }
+    (input_bounds, state_bounds)
+}
+
+/// The relative degree of each barrier through the dynamics (1 where the dynamics are
+/// missing); a barrier the input never reaches is reported.
+fn degrees(
+    cx: &Ctxt,
+    g: &mut Graph,
+    diff: &mut Diff,
+    dynamics: Option<&[Id]>,
+    decls: &Decls,
+    barriers: &[(String, Id)],
+    idents: &[&Ident],
+) -> Vec<usize> {
+    let mut degrees = vec![1; barriers.len()];
+    let Some(f) = dynamics else {
+        return degrees;
+    };
+    let (nx, nu) = (decls.states.len(), decls.inputs.len());
+    let sp = DynamicsSparsity {
+        fx: f
+            .iter()
+            .map(|&r| (0..nx).filter(|&j| has(diff, g, r, Var::X(j))).collect())
+            .collect(),
+        fu: f
+            .iter()
+            .map(|&r| (0..nu).any(|j| has(diff, g, r, Var::U(j))))
+            .collect(),
+    };
+    for (b, (name, h)) in barriers.iter().enumerate() {
+        let reads: Vec<usize> = (0..nx).filter(|&j| has(diff, g, *h, Var::X(j))).collect();
+        match relative_degree(&sp, &reads) {
+            Some(d) => degrees[b] = d,
+            None if !reads.is_empty() => cx.error(
+                idents[b],
+                format!("barrier `{name}` never depends on the input through the dynamics"),
+            ),
+            None => {}
+        }
+    }
+    degrees
+}
+
 fn has(diff: &mut Diff, g: &mut Graph, f: Id, v: Var) -> bool {
     let d = diff.derive(g, f, v);
     !g.is_const(d, 0.0)
-}
-
-fn declarations(cx: &Ctxt, sections: &[Section]) -> Decls {
-    let mut d = Decls {
-        syms: Symbols::new(),
-        states: Vec::new(),
-        state_idents: Vec::new(),
-        inputs: Vec::new(),
-        params: Vec::new(),
-        stage_params: Vec::new(),
-        param_decls: Vec::new(),
-        stage_param_decls: Vec::new(),
-        param_fields: Vec::new(),
-        stage_param_fields: Vec::new(),
-        obstacles: 0,
-        obstacle_fields: Vec::new(),
-        obstacle_idents: Vec::new(),
-    };
-    let declare = |d: &mut Decls, name: &Ident, sym: Sym| {
-        let s = name.to_string();
-        if constant(&s).is_some() {
-            // Reported, but still declared: the rest of the spec then checks as written.
-            cx.error(
-                name,
-                format!("`{s}` is a built-in constant and cannot be declared; choose another name"),
-            );
-        }
-        match d.syms.entry(s) {
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(sym);
-                true
-            }
-            std::collections::hash_map::Entry::Occupied(e) => {
-                cx.error(name, format!("duplicate declaration of `{}`", e.key()));
-                false
-            }
-        }
-    };
-    for s in sections {
-        match s {
-            Section::Names(key, list) => {
-                let kind = key.kind;
-                for Decl { name, len, default } in list {
-                    let n = match len {
-                        None => None,
-                        Some(l) => match l.base10_parse::<usize>() {
-                            Ok(n)
-                                if n >= 1
-                                    && matches!(kind, Keyword::Params | Keyword::StageParams) =>
-                            {
-                                Some(n)
-                            }
-                            Ok(n) if n >= 1 => {
-                                cx.error(l, format!("{kind} are scalars; vectors are only allowed in params and stage_params"));
-                                continue;
-                            }
-                            _ => {
-                                cx.error(l, "a vector length must be an integer literal >= 1");
-                                continue;
-                            }
-                        },
-                    };
-                    let flat = |base: &str| match n {
-                        None => vec![base.to_string()],
-                        Some(n) => (0..n).map(|i| format!("{base}[{i}]")).collect(),
-                    };
-                    let text = name.to_string();
-                    let sym = match kind {
-                        Keyword::States => Sym::State(d.states.len()),
-                        Keyword::Inputs => Sym::Input(d.inputs.len()),
-                        Keyword::Params => Sym::Param(d.params.len(), n),
-                        _ => Sym::StageParam(d.stage_params.len(), n),
-                    };
-                    let default = default
-                        .as_ref()
-                        .and_then(|e| declared_default(cx, kind, name, n, e));
-                    if !declare(&mut d, name, sym) {
-                        continue;
-                    }
-                    let field = Field {
-                        ident: name.clone(),
-                        len: n,
-                        default,
-                    };
-                    match kind {
-                        Keyword::States => {
-                            d.states.push(text);
-                            d.state_idents.push(name.clone());
-                        }
-                        Keyword::Inputs => d.inputs.push(text),
-                        Keyword::Params => {
-                            d.param_decls.push((text.clone(), d.params.len()));
-                            d.params.extend(flat(&text));
-                            d.param_fields.push(field);
-                        }
-                        _ => {
-                            d.stage_param_decls
-                                .push((text.clone(), d.stage_params.len()));
-                            d.stage_params.extend(flat(&text));
-                            d.stage_param_fields.push(field);
-                        }
-                    }
-                }
-            }
-            Section::Obstacles(_, count, fields) => {
-                match int_literal(count) {
-                    Some(m) if m >= 1 => d.obstacles = m as usize,
-                    _ => cx.error(count, "the obstacle count must be an integer literal >= 1"),
-                }
-                for f in fields {
-                    let sym = Sym::Obstacle(d.obstacle_fields.len());
-                    if declare(&mut d, f, sym) {
-                        d.obstacle_fields.push(f.to_string());
-                        d.obstacle_idents.push(f.clone());
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    d
 }
 
 /// The discrete map `x+`: the `dynamics` block as written, or the `ode` block expanded by the
@@ -479,30 +395,6 @@ fn step_map(
 
 /// One right-hand side per state from a `dynamics` block (the next state) or an `ode` block
 /// (the time derivative), with `let` bindings; `kind` names the block in messages.
-/// The default of declaration `name` (vector length `len`) in section `kind`: only a scalar
-/// in `params` takes one, and it must be a constant.
-fn declared_default(
-    cx: &Ctxt,
-    kind: Keyword,
-    name: &Ident,
-    len: Option<usize>,
-    e: &Expr,
-) -> Option<f64> {
-    if kind != Keyword::Params {
-        return cx.none(
-            e,
-            format!("only `params` take default values; `{name}` is declared in `{kind}`"),
-        );
-    }
-    if len.is_some() {
-        return cx.none(
-            e,
-            format!("`{name}` is a vector; only a scalar parameter takes a default value"),
-        );
-    }
-    default_value(cx, e)
-}
-
 fn state_rows(
     cx: &Ctxt,
     g: &mut Graph,

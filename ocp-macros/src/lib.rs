@@ -189,6 +189,7 @@ use proc_macro::TokenStream;
 mod check;
 mod checked;
 mod ctxt;
+mod decls;
 mod degree;
 mod diff;
 mod emit;

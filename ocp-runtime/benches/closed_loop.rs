@@ -41,6 +41,8 @@ fn episode_crowd(rng: &mut Lcg) -> Vec<Walker> {
         .collect()
 }
 
+/// The bench's driver: settings from the environment, the timed loop, the printed table, in
+/// that order; a script read top to bottom rather than a function to reuse.
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mut b = SqpSettings::builder();

@@ -4,11 +4,10 @@
 //! equilibration is computed from representative values), and from then on only updated in
 //! place with `update_P/q/A/b`, which keeps the symbolic factorisation. Presolve is off (it
 //! would forbid updates) and Clarabel's own output is silenced. Under a time budget
-//! ([`SqpSettings::max_time`]) a termination callback stops an interior-point solve at the
-//! deadline the SQP sets.
+//! ([`SqpSettings::max_time`](crate::SqpSettings::max_time)) a termination callback stops an
+//! interior-point solve at the deadline the SQP sets.
 
-use crate::qp::{QpBackend, QpStatus, QpStructure};
-use crate::settings::SqpSettings;
+use crate::qp::{QpBackend, QpRequest, QpStatus, QpStructure};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -52,6 +51,24 @@ impl Deadline {
     }
 }
 
+/// Clarabel's own settings, those [`QpRequest`] does not set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClarabelSettings {
+    /// Fraction of the distance to the cone boundary that one interior-point step may cover
+    /// (Clarabel's `max_step_fraction`), in `(0, 1)`. 0.999 rather than Clarabel's own 0.99:
+    /// the SQP's QPs are warm in the sense that their active set changes little, and the
+    /// longer steps take fewer interior-point iterations at the same status.
+    pub max_step_fraction: f64,
+}
+
+impl Default for ClarabelSettings {
+    fn default() -> Self {
+        ClarabelSettings {
+            max_step_fraction: 0.999,
+        }
+    }
+}
+
 /// Clarabel behind [`QpBackend`].
 pub struct ClarabelQp {
     structure: QpStructure,
@@ -67,18 +84,23 @@ pub struct ClarabelQp {
 }
 
 impl ClarabelQp {
-    fn settings_from(s: &SqpSettings) -> Option<DefaultSettings<f64>> {
+    /// Clarabel's settings; `None` for values it refuses (a step fraction outside `(0, 1)`),
+    /// which makes every solve fail.
+    fn settings_from(r: QpRequest, s: &ClarabelSettings) -> Option<DefaultSettings<f64>> {
+        if !(s.max_step_fraction > 0.0 && s.max_step_fraction < 1.0) {
+            return None;
+        }
         DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
             .max_iter(QP_MAX_ITER)
-            .tol_gap_abs(s.qp_tol)
-            .tol_gap_rel(s.qp_tol)
-            .tol_feas(s.qp_tol)
+            .tol_gap_abs(r.tol)
+            .tol_gap_rel(r.tol)
+            .tol_feas(r.tol)
             .equilibrate_enable(true)
             .iterative_refinement_enable(false)
-            .max_step_fraction(s.qp_max_step_fraction)
+            .max_step_fraction(s.max_step_fraction)
             .build()
             .ok()
     }
@@ -123,10 +145,12 @@ impl ClarabelQp {
 }
 
 impl QpBackend for ClarabelQp {
-    fn create(structure: QpStructure, settings: &SqpSettings) -> Self {
+    type Settings = ClarabelSettings;
+
+    fn create(structure: QpStructure, request: QpRequest, settings: &ClarabelSettings) -> Self {
         let (n, m) = (structure.n, structure.m);
         ClarabelQp {
-            settings: Self::settings_from(settings),
+            settings: Self::settings_from(request, settings),
             solver: None,
             buf: [
                 vec![0.0; structure.p_rowval.len()],
@@ -137,7 +161,7 @@ impl QpBackend for ClarabelQp {
             x: vec![0.0; n],
             y: vec![0.0; m],
             iterations: 0,
-            deadline: settings.max_time.map(|_| Deadline::new()),
+            deadline: request.timed.then(Deadline::new),
             structure,
         }
     }
@@ -220,7 +244,7 @@ mod tests {
     use std::time::Duration;
 
     /// min x1^2 + x2^2 - x1  s.t.  x1 + x2 >= 1 (as `-x1 - x2 + s = -1`, `s >= 0`).
-    fn small_qp(settings: &SqpSettings) -> ClarabelQp {
+    fn small_qp(timed: bool, settings: &ClarabelSettings) -> ClarabelQp {
         let structure = QpStructure {
             n: 2,
             m: 1,
@@ -231,7 +255,8 @@ mod tests {
             n_zero: 0,
             n_nonneg: 1,
         };
-        ClarabelQp::create(structure, settings)
+        let request = QpRequest { tol: 1e-9, timed };
+        ClarabelQp::create(structure, request, settings)
     }
 
     fn solve(qp: &mut ClarabelQp) -> QpStatus {
@@ -240,11 +265,7 @@ mod tests {
 
     #[test]
     fn a_passed_deadline_stops_the_solve_and_a_lifted_one_lets_it_finish() {
-        let budget = SqpSettings {
-            max_time: Some(Duration::from_secs(1)),
-            ..SqpSettings::default()
-        };
-        let mut qp = small_qp(&budget);
+        let mut qp = small_qp(true, &ClarabelSettings::default());
         qp.set_deadline(Some(Instant::now()));
         assert_eq!(solve(&mut qp), QpStatus::Failed);
         qp.set_deadline(None);
@@ -257,8 +278,19 @@ mod tests {
 
     #[test]
     fn without_a_budget_a_deadline_is_ignored() {
-        let mut qp = small_qp(&SqpSettings::default());
+        let mut qp = small_qp(false, &ClarabelSettings::default());
         qp.set_deadline(Some(Instant::now()));
         assert_eq!(solve(&mut qp), QpStatus::Solved);
+    }
+
+    #[test]
+    fn a_step_fraction_clarabel_refuses_fails_every_solve() {
+        for bad in [0.0, 1.0, f64::NAN] {
+            let settings = ClarabelSettings {
+                max_step_fraction: bad,
+            };
+            let mut qp = small_qp(false, &settings);
+            assert_eq!(solve(&mut qp), QpStatus::Failed, "{bad}");
+        }
     }
 }

@@ -30,14 +30,14 @@ extern crate self as ocp_runtime;
 #[cfg(test)]
 mod alloc_tests;
 
-pub use clarabel_qp::ClarabelQp;
+pub use clarabel_qp::{ClarabelQp, ClarabelSettings};
 pub use diagnostics::{Constraint, ConstraintSide, SoftPenalty, Violation};
 pub use model::{
     Bound, FnInfo, ModelLayout, OcpModel, Pattern, Safety, SafetyKind, Scalar, SlackNorm,
     StageArgs, StageFn,
 };
 pub use nlp::{Nlp, NlpShape, SparsityPattern};
-pub use qp::{QpBackend, QpStatus, QpStructure};
+pub use qp::{QpBackend, QpRequest, QpStatus, QpStructure};
 pub use settings::{
     HessianMode, Multistart, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder,
 };

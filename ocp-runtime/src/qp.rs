@@ -17,6 +17,7 @@
 
 use crate::nlp::NlpShape;
 use crate::settings::SqpSettings;
+use std::fmt::Debug;
 use std::time::Instant;
 
 /// Fixed structure of one QP: patterns in compressed-column form and the cone sizes.
@@ -51,10 +52,34 @@ pub enum QpStatus {
     Failed,
 }
 
+/// What the SQP asks of every QP, whichever backend solves it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpRequest {
+    /// Accuracy of a solution: absolute and relative duality gap and feasibility.
+    pub tol: f64,
+    /// Whether the solves will be given deadlines ([`QpBackend::set_deadline`]); a backend may
+    /// skip the bookkeeping of a time limit otherwise.
+    pub timed: bool,
+}
+
+impl QpRequest {
+    /// The request of the SQP's QPs under `settings`: [`SqpSettings::qp_tol`], timed when
+    /// there is a [`SqpSettings::max_time`].
+    pub fn of(settings: &SqpSettings) -> Self {
+        QpRequest {
+            tol: settings.qp_tol,
+            timed: settings.max_time.is_some(),
+        }
+    }
+}
+
 /// A QP solver that keeps its factorisation structure across solves with identical patterns.
 pub trait QpBackend {
+    /// The backend's own settings: how its algorithm runs, beyond what the [`QpRequest`] asks
+    /// (for Clarabel, [`ClarabelSettings`](crate::ClarabelSettings)).
+    type Settings: Clone + Debug + Default;
     /// Creates a backend for this structure. It may defer its own setup to the first solve.
-    fn create(structure: QpStructure, settings: &SqpSettings) -> Self
+    fn create(structure: QpStructure, request: QpRequest, settings: &Self::Settings) -> Self
     where
         Self: Sized;
     /// Solves with new values (`p`, `a` in the order of the structure's patterns).

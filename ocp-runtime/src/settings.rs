@@ -119,11 +119,9 @@ pub struct SqpSettings {
     /// minimiser above the tolerance from every one of these starts, which is as much as a
     /// local method can certify. Costs nothing on problems the first start solves.
     pub multistart: Multistart,
-    /// Absolute and relative gap and feasibility tolerance of the QP solver.
+    /// Absolute and relative gap and feasibility tolerance of the QP solver (the backend's own
+    /// settings are its [`QpBackend::Settings`](crate::QpBackend::Settings)).
     pub qp_tol: f64,
-    /// Fraction of the distance to the cone boundary that one interior-point step may cover
-    /// (Clarabel's `max_step_fraction`).
-    pub qp_max_step_fraction: f64,
     /// Answer each normal QP first from a guessed active set (the active-set solver of `docs/performance.md`): the
     /// rows with a positive multiplier at the current iterate (for the second-order
     /// correction: in the QP just solved), held as equalities in one linear solve, with up to
@@ -153,7 +151,6 @@ impl Default for SqpSettings {
             infeasibility_restart: true,
             multistart: Multistart::Infeasible,
             qp_tol: 1e-9,
-            qp_max_step_fraction: 0.99,
             qp_active_set_guess: Some(3),
         }
     }
@@ -170,8 +167,7 @@ impl SqpSettings {
     /// Settings for model-predictive control in closed loop, where each solve starts warm
     /// from the previous step's shifted solution and a failed step brakes:
     /// - stationarity to `1e-4` and complementarity to `1e-5` (the plan is re-solved a control
-    ///   period later, so tighter tolerances buy nothing the robot can use), QPs to `1e-7`
-    ///   with interior-point steps up to 0.999 of the way to the boundary;
+    ///   period later, so tighter tolerances buy nothing the robot can use), QPs to `1e-7`;
     /// - no bound push before an `Infeasible` verdict and no multistart: a controller
     ///   answers "no" at once and brakes instead of searching other starts;
     /// - second-order corrections only where the guessed active set answers their QP.
@@ -182,7 +178,6 @@ impl SqpSettings {
             tol_stationarity: 1e-4,
             tol_complementarity: 1e-5,
             qp_tol: 1e-7,
-            qp_max_step_fraction: 0.999,
             infeasibility_restart: false,
             multistart: Multistart::Off,
             second_order_correction_unguessed: false,
@@ -240,9 +235,6 @@ impl SqpSettings {
         if !(self.backtrack > 0.0 && self.backtrack < 1.0) {
             return err("backtrack", "must lie in (0, 1)");
         }
-        if !(self.qp_max_step_fraction > 0.0 && self.qp_max_step_fraction < 1.0) {
-            return err("qp_max_step_fraction", "must lie in (0, 1)");
-        }
         Ok(())
     }
 }
@@ -293,8 +285,6 @@ impl SqpSettingsBuilder {
         multistart: Multistart,
         /// See [`SqpSettings::qp_tol`].
         qp_tol: f64,
-        /// See [`SqpSettings::qp_max_step_fraction`].
-        qp_max_step_fraction: f64,
         /// See [`SqpSettings::qp_active_set_guess`].
         qp_active_set_guess: Option<usize>,
     }

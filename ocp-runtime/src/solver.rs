@@ -18,9 +18,11 @@
 //! `L = f - lambda' c - mu_l' (z - l) - mu_u' (u - z)`, inequality and bound multipliers are
 //! non-negative.
 
+use crate::clarabel_qp::{ClarabelQp, ClarabelSettings};
 use crate::diagnostics::{Constraint, ConstraintSide, SoftPenalty, Violation};
 use crate::model::{ModelLayout, OcpModel};
 use crate::nlp::Nlp;
+use crate::qp::QpBackend;
 use crate::settings::{SettingsError, SqpSettings};
 use crate::sqp::{inf_violation, Iterate, ShapeError, SqpSolver};
 use crate::status::{InputError, SolveResult};
@@ -39,24 +41,37 @@ pub enum SetupError {
     Shape(#[from] ShapeError),
 }
 
-/// SQP solver of one [`OcpModel`], with warm starting across calls.
-pub struct OcpSolver<M: OcpModel> {
-    sqp: SqpSolver<OcpNlp<M>>,
+/// SQP solver of one [`OcpModel`], with warm starting across calls; its QPs go to the
+/// backend `B` (Clarabel unless [`with_backend`](Self::with_backend) chooses another).
+pub struct OcpSolver<M: OcpModel, B: QpBackend = ClarabelQp> {
+    sqp: SqpSolver<OcpNlp<M>, B>,
     tmp: Vec<f64>,
     mu_lower: Vec<f64>,
     mu_upper: Vec<f64>,
     /// Bound values of [`roll_out_inputs`](Self::roll_out_inputs).
     lo: Vec<f64>,
     up: Vec<f64>,
-    /// See [`set_cold_first_barrier_rows`](Self::set_cold_first_barrier_rows).
-    cold_first_barrier: bool,
 }
 
 impl<M: OcpModel> OcpSolver<M> {
-    /// Transcribes the model and allocates everything. Parameters start at zero.
+    /// Transcribes the model and allocates everything, with Clarabel's QPs at its default
+    /// settings ([`ClarabelSettings`]). Parameters start at zero.
     pub fn new(model: M, settings: SqpSettings) -> Result<Self, SetupError> {
+        Self::with_backend(model, settings, &ClarabelSettings::default())
+    }
+}
+
+impl<M: OcpModel, B: QpBackend> OcpSolver<M, B> {
+    /// Transcribes the model and allocates everything, with the QP backend `B` and its own
+    /// settings (`OcpSolver::<_, MyBackend>::with_backend(model, settings, &backend)`).
+    /// Parameters start at zero.
+    pub fn with_backend(
+        model: M,
+        settings: SqpSettings,
+        backend: &B::Settings,
+    ) -> Result<Self, SetupError> {
         let nlp = OcpNlp::new(model)?;
-        let sqp = SqpSolver::new(nlp, settings)?;
+        let sqp = SqpSolver::with_backend(nlp, settings, backend)?;
         let sh = sqp.shape();
         let (n, m) = (sh.n, sh.m());
         Ok(OcpSolver {
@@ -65,7 +80,6 @@ impl<M: OcpModel> OcpSolver<M> {
             mu_upper: vec![0.0; n],
             lo: vec![0.0; sh.lower_bounded.len()],
             up: vec![0.0; sh.upper_bounded.len()],
-            cold_first_barrier: false,
             sqp,
         })
     }
@@ -79,8 +93,12 @@ impl<M: OcpModel> OcpSolver<M> {
         self.sqp.nlp()
     }
     /// The underlying SQP solver.
-    pub fn sqp(&self) -> &SqpSolver<OcpNlp<M>> {
+    pub fn sqp(&self) -> &SqpSolver<OcpNlp<M>, B> {
         &self.sqp
+    }
+    /// Whether the next solve starts from a stored iterate (a warm start) rather than cold.
+    pub fn is_warm(&self) -> bool {
+        self.sqp.is_warm()
     }
     /// Number of NLP variables.
     pub fn num_variables(&self) -> usize {
@@ -122,6 +140,14 @@ impl<M: OcpModel> OcpSolver<M> {
             });
         }
         let r = self.sqp.solve();
+        self.cache_bound_multipliers();
+        r
+    }
+
+    /// Copies the stored iterate's bound multipliers (per bounded variable) into the
+    /// per-variable caches that [`lower_bound_multipliers`](Self::lower_bound_multipliers) and
+    /// [`upper_bound_multipliers`](Self::upper_bound_multipliers) return.
+    fn cache_bound_multipliers(&mut self) {
         let sh = self.sqp.shape();
         self.mu_lower.fill(0.0);
         self.mu_upper.fill(0.0);
@@ -139,7 +165,6 @@ impl<M: OcpModel> OcpSolver<M> {
         {
             self.mu_upper[i] = v;
         }
-        r
     }
 
     /// The smallest barrier value of the distance constraints at the initial state (see
@@ -178,46 +203,45 @@ impl<M: OcpModel> OcpSolver<M> {
     pub fn multipliers(&self) -> &[f64] {
         self.sqp.multipliers()
     }
-    /// Lower-bound multipliers per variable (zero where a variable has no lower bound).
+    /// Lower-bound multipliers of the stored iterate per variable (zero where a variable has
+    /// no lower bound): those of the last solve, shifted by
+    /// [`shift_warm_start`](Self::shift_warm_start), or set.
     pub fn lower_bound_multipliers(&self) -> &[f64] {
         &self.mu_lower
     }
-    /// Upper-bound multipliers per variable (zero where a variable has no upper bound).
+    /// Upper-bound multipliers of the stored iterate per variable (zero where a variable has
+    /// no upper bound), as [`lower_bound_multipliers`](Self::lower_bound_multipliers).
     pub fn upper_bound_multipliers(&self) -> &[f64] {
         &self.mu_upper
     }
 
     /// Shifts the stored iterate one stage forward (the last input duplicated, the last state
-    /// rolled out), multipliers included, for the next control step; see
-    /// [`set_cold_first_barrier_rows`](Self::set_cold_first_barrier_rows) for the first
-    /// D-CBF rows.
+    /// rolled out), multipliers included, for the next control step.
     pub fn shift_warm_start(&mut self) {
         let tmp = &mut self.tmp;
-        let cold = self.cold_first_barrier;
         self.sqp.with_iterate(|nlp, z, lam, mul, muu| {
             nlp.shift_primal(z, tmp);
             nlp.shift_rows(lam, tmp);
-            if cold {
-                nlp.cold_first_barrier_rows(lam);
-            }
             nlp.shift_bounds(mul, muu, tmp);
         });
+        self.cache_bound_multipliers();
     }
-    /// Whether [`shift_warm_start`](Self::shift_warm_start) starts the multipliers of the
-    /// first (stage-0) row of each D-CBF chain, hard or soft, at zero instead of giving them
-    /// those of the previous plan's stage-1 rows (off by default).
+    /// Sets the multipliers of the first (stage-0) row of each D-CBF chain of the stored
+    /// iterate, hard or soft, to zero: after [`shift_warm_start`](Self::shift_warm_start) they
+    /// are those of the previous plan's stage-1 rows.
     ///
-    /// Turn it on when the obstacles' predicted discs grow along the horizon (as with
-    /// `problems::prediction`'s spread, which starts at stage 1). The shifted stage-0 row is
-    /// then looser than the row whose multiplier it would inherit, and that multiplier would
+    /// Call it after the shift when the obstacles' predicted discs grow along the horizon (as
+    /// with `problems::prediction`'s spread, which starts at stage 1). The shifted stage-0 row
+    /// is then looser than the row whose multiplier it inherited, and that multiplier would
     /// put it into the guessed active set
     /// ([`SqpSettings::qp_active_set_guess`](crate::SqpSettings::qp_active_set_guess)) where
     /// the QP's solution leaves it inactive: the working set becomes inconsistent and the
-    /// first QP of the step goes to Clarabel. With constant radii the row and its predecessor
-    /// describe the same instant and the same disc, and the shifted multiplier is the better
-    /// guess.
-    pub fn set_cold_first_barrier_rows(&mut self, on: bool) {
-        self.cold_first_barrier = on;
+    /// first QP of the step goes to the QP backend. With constant radii the row and its
+    /// predecessor describe the same instant and the same disc, and the shifted multiplier is
+    /// the better guess.
+    pub fn zero_first_barrier_multipliers(&mut self) {
+        self.sqp
+            .with_iterate(|nlp, _, lam, _, _| nlp.cold_first_barrier_rows(lam));
     }
     /// Replaces the time budget of the following solves (see [`SqpSolver::set_max_time`]).
     ///
@@ -243,7 +267,9 @@ impl<M: OcpModel> OcpSolver<M> {
     /// # Errors
     /// `from` was made for another solver's sizes; nothing is changed.
     pub fn restore_iterate(&mut self, from: &Iterate) -> Result<(), InputError> {
-        self.sqp.restore_iterate(from)
+        self.sqp.restore_iterate(from)?;
+        self.cache_bound_multipliers();
+        Ok(())
     }
     /// Forgets the iterate: the next solve starts cold.
     pub fn reset_warm_start(&mut self) {
@@ -251,7 +277,9 @@ impl<M: OcpModel> OcpSolver<M> {
     }
     /// Replaces the warm start (primal in canonical order, optional constraint multipliers).
     pub fn set_warm_start(&mut self, z: &[f64], lambda: Option<&[f64]>) -> Result<(), InputError> {
-        self.sqp.set_warm_start(z, lambda)
+        self.sqp.set_warm_start(z, lambda)?;
+        self.cache_bound_multipliers();
+        Ok(())
     }
     /// Replaces the bound multipliers of the warm start, per variable in canonical order as
     /// [`lower_bound_multipliers`](Self::lower_bound_multipliers) and
@@ -296,7 +324,9 @@ impl<M: OcpModel> OcpSolver<M> {
         }
         let z = &mut self.tmp[..self.sqp.shape().n];
         self.sqp.nlp_mut().rollout(z, Some(u));
-        self.sqp.set_warm_start(z, None)
+        self.sqp.set_warm_start(z, None)?;
+        self.cache_bound_multipliers();
+        Ok(())
     }
 
     /// Replaces the states of the stored iterate by the rollout of the dynamics from the

@@ -447,7 +447,13 @@ struct Recording {
 }
 
 impl ocp_runtime::QpBackend for Recording {
-    fn create(structure: ocp_runtime::QpStructure, settings: &SqpSettings) -> Self {
+    type Settings = ocp_runtime::ClarabelSettings;
+
+    fn create(
+        structure: ocp_runtime::QpStructure,
+        request: ocp_runtime::QpRequest,
+        settings: &Self::Settings,
+    ) -> Self {
         let diag = (0..structure.n)
             .map(|j| {
                 (structure.p_colptr[j]..structure.p_colptr[j + 1])
@@ -456,7 +462,7 @@ impl ocp_runtime::QpBackend for Recording {
             })
             .collect();
         Recording {
-            inner: ocp_runtime::ClarabelQp::create(structure, settings),
+            inner: ocp_runtime::ClarabelQp::create(structure, request, settings),
             diag,
         }
     }
@@ -513,7 +519,8 @@ fn solve_recorded(nlp: Dense, reg: f64) -> (ocp_runtime::SolveResult, Vec<f64>, 
         qp_active_set_guess: None,
         ..settings()
     };
-    let mut s = SqpSolver::<Dense, Recording>::with_backend(nlp, st).expect("solver");
+    let mut s =
+        SqpSolver::<Dense, Recording>::with_backend(nlp, st, &Default::default()).expect("solver");
     let r = s.solve();
     let diag = DIAGONALS.with(|d| d.borrow().clone());
     (r, s.primal().to_vec(), diag)

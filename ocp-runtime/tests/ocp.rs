@@ -328,13 +328,6 @@ fn settings_are_validated() {
         .build()
         .unwrap_err();
     assert_eq!(e.field, "max_time");
-    for bad in [0.0, 1.0, f64::NAN] {
-        let e = SqpSettings::builder()
-            .qp_max_step_fraction(bad)
-            .build()
-            .unwrap_err();
-        assert_eq!(e.field, "qp_max_step_fraction");
-    }
     assert!(SqpSettings::builder().max_iter(5).tol(1e-7).build().is_ok());
 }
 
@@ -388,8 +381,41 @@ fn shifted_warm_start_keeps_the_dynamics_satisfied() {
     assert_eq!(s.input(N - 2), &last_u[..]);
 }
 
+/// The per-variable bound multipliers read back what the next solve starts from: shifted by
+/// `shift_warm_start`, zero after a warm start without multipliers.
+#[test]
+fn bound_multipliers_read_back_the_stored_iterate() {
+    let mut s = solver(Kind::Ours, SqpSettings::default());
+    scene(&mut s, Kind::Ours, [0.0, 0.0, 0.8, 0.1]);
+    let n = s.num_variables();
+    let lower: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+    let upper: Vec<f64> = (0..n).map(|i| 1000.0 + i as f64).collect();
+    s.set_bound_multipliers(&lower, &upper).unwrap();
+    s.shift_warm_start();
+    // The accelerations are bounded on both sides at every stage.
+    for k in 0..N - 1 {
+        let (at, next) = (s.nlp().input_offset(k), s.nlp().input_offset(k + 1));
+        for j in 0..2 {
+            assert_eq!(
+                s.lower_bound_multipliers()[at + j],
+                lower[next + j],
+                "stage {k}"
+            );
+            assert_eq!(
+                s.upper_bound_multipliers()[at + j],
+                upper[next + j],
+                "stage {k}"
+            );
+        }
+    }
+    let z = s.primal().to_vec();
+    s.set_warm_start(&z, None).unwrap();
+    assert!(s.lower_bound_multipliers().iter().all(|&m| m == 0.0));
+    assert!(s.upper_bound_multipliers().iter().all(|&m| m == 0.0));
+}
+
 /// The shift moves every constraint multiplier one stage forward; with
-/// `set_cold_first_barrier_rows(true)` those of the first D-CBF row of each obstacle start at
+/// `zero_first_barrier_multipliers` after it those of the first D-CBF row of each obstacle start at
 /// zero instead, hard or soft, and nothing else changes (the D-GCBF rows, which have no stage,
 /// keep theirs; MPC-DC's distance rows, whose first row is at stage 1, are shifted). Every row
 /// starts with its own multiplier value, so each one can be traced through the shift.
@@ -403,12 +429,14 @@ fn shifted_multipliers_start_the_first_barrier_rows_at_zero_on_request() {
     for kind in [Kind::Ours, Kind::Dcbf, Kind::Dc] {
         for cold in [false, true] {
             let mut s = solver(kind, SqpSettings::default());
-            s.set_cold_first_barrier_rows(cold);
             scene(&mut s, kind, [0.0, 0.0, 0.8, 0.1]);
             let z = s.primal().to_vec();
             let before: Vec<f64> = (0..s.num_constraints()).map(|j| 1.0 + j as f64).collect();
             s.set_warm_start(&z, Some(&before)).unwrap();
             s.shift_warm_start();
+            if cold {
+                s.zero_first_barrier_multipliers();
+            }
             let after = s.multipliers();
             let zeroed = cold && kind != Kind::Dc;
             for i in 0..M {

@@ -113,7 +113,8 @@ struct Stats {
 }
 
 /// Runs the closed loop. With `reference`, every step is also solved by that solver from the
-/// same warm start (to its own tolerances) and the first inputs are compared.
+/// same warm start (to its own tolerances) and the first inputs are compared. One loop over
+/// the steps of a simulation, kept whole so that each step reads in order.
 fn run(
     settings: SqpSettings,
     episodes: usize,
@@ -134,8 +135,6 @@ fn run(
     params[index("gy")] = RADIUS;
     let (a_max, r_robot) = (params[index("a_max")], params[index("r_robot")]);
     let mut s = OcpSolver::new(DiOurs, settings).expect("solver");
-    // As `MpcController::with_prediction_spread` sets it.
-    s.set_cold_first_barrier_rows(registry::PREDICTION_SPREAD > 0.0);
     s.set_params(&params).expect("params");
     if let Some(r) = reference.as_deref_mut() {
         r.set_params(&params).expect("params");
@@ -162,6 +161,10 @@ fn run(
             }
             if warm {
                 s.shift_warm_start();
+                // As `MpcController` does with a prediction spread.
+                if registry::PREDICTION_SPREAD > 0.0 {
+                    s.zero_first_barrier_multipliers();
+                }
             }
             load_step(&mut s, &x, &crowd, now);
             let mut u_ref = None;
@@ -290,13 +293,6 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
             },
         ),
         (
-            "registry::settings() step 0.99",
-            SqpSettings {
-                qp_max_step_fraction: 0.99,
-                ..closed
-            },
-        ),
-        (
             "no SOC",
             b().second_order_correction(false).build().unwrap(),
         ),
@@ -330,6 +326,8 @@ fn variants() -> Vec<(&'static str, SqpSettings)> {
     v
 }
 
+/// The bench's driver: settings from the environment, the timed loop, the printed table, in
+/// that order; a script read top to bottom rather than a function to reuse.
 fn main() {
     let env = |k: &str, d: f64| {
         std::env::var(k)

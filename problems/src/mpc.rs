@@ -61,6 +61,16 @@ impl RobotMap {
 /// A named parameter value: the tuning of one controller.
 pub type ParamValue = (&'static str, f64);
 
+/// Sees every solve an [`MpcController`] makes, the stall escape's included: a benchmark
+/// records the instances of a closed loop through it, to replay them with other solvers.
+pub trait SolveHook<M: OcpModel>: Send {
+    /// Just before a solve: the solver holds the step's initial state, parameters and
+    /// obstacles, and the starting point ([`OcpSolver::is_warm`]: the iterate, or cold).
+    fn before_solve(&mut self, solver: &OcpSolver<M>);
+    /// Right after it, with its result and the wall time of [`OcpSolver::solve`].
+    fn after_solve(&mut self, solver: &OcpSolver<M>, result: &SolveResult, time: Duration);
+}
+
 /// An MPC controller over a compiled model `M`.
 ///
 /// Each step: shift the warm start, load the observation, solve, and apply the first input of
@@ -100,6 +110,8 @@ pub struct MpcController<M: OcpModel> {
     /// Whether the last applied plan's exact penalty was exact (see
     /// [`Controller::penalty_exact`]).
     last_penalty_exact: Option<bool>,
+    /// Sees every solve ([`with_hook`](Self::with_hook)).
+    hook: Option<Box<dyn SolveHook<M>>>,
 }
 
 /// Why a controller could not be set up.
@@ -206,6 +218,7 @@ impl<M: OcpModel> MpcController<M> {
             budget: settings.max_time,
             last_violation: None,
             last_penalty_exact: None,
+            hook: None,
         })
     }
 
@@ -218,14 +231,30 @@ impl<M: OcpModel> MpcController<M> {
             return Err(SetupError::BadSpread(spread));
         }
         self.spread = spread;
-        // A growing disc makes the shifted stage-0 barrier multipliers a poor guess.
-        self.solver.set_cold_first_barrier_rows(spread > 0.0);
         Ok(self)
+    }
+
+    /// The controller with `hook` called around each of its solves ([`SolveHook`]).
+    pub fn with_hook(mut self, hook: Box<dyn SolveHook<M>>) -> Self {
+        self.hook = Some(hook);
+        self
     }
 
     /// The solver, for inspection of the last solution.
     pub fn solver(&self) -> &OcpSolver<M> {
         &self.solver
+    }
+
+    /// One solve, shown to the hook if there is one.
+    fn solve(&mut self) -> SolveResult {
+        let Some(hook) = self.hook.as_mut() else {
+            return self.solver.solve();
+        };
+        hook.before_solve(&self.solver);
+        let start = Instant::now();
+        let r = self.solver.solve();
+        hook.after_solve(&self.solver, &r, start.elapsed());
+        r
     }
 
     /// Writes the observation into the solver: initial state, parameters, predicted obstacles.
@@ -389,7 +418,7 @@ impl<M: OcpModel> MpcController<M> {
                 best_is_last = false;
                 continue;
             }
-            let r = self.solver.solve();
+            let r = self.solve();
             best_is_last = self.usable(&r)
                 && better(r.objective, best)
                 && self.solver.save_iterate(&mut self.best).is_ok();
@@ -407,7 +436,7 @@ impl<M: OcpModel> MpcController<M> {
         if !self.initial_distance_holds() {
             return Err(BrakeReason::DistanceViolated);
         }
-        let r = self.solver.solve();
+        let r = self.solve();
         if r.status == SolveStatus::TimeLimit {
             return Err(BrakeReason::OutOfTime);
         }
@@ -504,6 +533,10 @@ impl<M: OcpModel + Send> Controller for MpcController<M> {
         let start = Instant::now();
         if self.warm {
             self.solver.shift_warm_start();
+            if self.spread > 0.0 {
+                // A growing disc makes the shifted stage-0 barrier multipliers a poor guess.
+                self.solver.zero_first_barrier_multipliers();
+            }
         }
         let step = self.step(obs, start);
         let solve_time = Some(start.elapsed());

@@ -432,38 +432,54 @@ pub fn build_tuned(
     overrides: &[(String, f64)],
     settings: SqpSettings,
 ) -> Result<Box<dyn Controller>, RegistryError> {
-    let (t, spread) = apply_overrides(tuning(robot, kind, gamma)?, overrides)?;
-    let map = match robot {
-        Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
-        Robot::Unicycle => RobotMap::Unicycle,
-    };
     let setup = Setup {
-        name: kind.name(),
-        map,
+        robot,
+        kind,
+        gamma,
+        overrides,
         settings,
-        tuning: &t,
-        spread,
     };
     with_model(robot, kind, setup)
 }
 
-/// Everything a controller is built from, but its model.
-struct Setup<'a> {
-    name: &'a str,
-    map: RobotMap,
-    settings: SqpSettings,
-    tuning: &'a [ParamValue],
-    spread: f64,
+/// Everything a registry controller is built from, but its model ([`build_tuned`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Setup<'a> {
+    /// The robot.
+    pub robot: Robot,
+    /// The controller.
+    pub kind: Kind,
+    /// The CBF decay rate, for the kinds that have one.
+    pub gamma: Option<f64>,
+    /// Tuning overrides ([`apply_overrides`]).
+    pub overrides: &'a [(String, f64)],
+    /// The solver's settings.
+    pub settings: SqpSettings,
+}
+
+impl Setup<'_> {
+    /// The controller on `model`, typed: `model` must be the one [`with_model`] gives this
+    /// robot and kind (a [`ModelOp`] receives it), which a caller needs to reach the solver
+    /// or to add a [`SolveHook`](crate::mpc::SolveHook).
+    pub fn controller<M: OcpModel>(self, model: M) -> Result<MpcController<M>, RegistryError> {
+        let tuning = tuning(self.robot, self.kind, self.gamma)?;
+        let (t, spread) = apply_overrides(tuning, self.overrides)?;
+        let map = match self.robot {
+            Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
+            Robot::Unicycle => RobotMap::Unicycle,
+        };
+        MpcController::new(self.kind.name(), map, model, self.settings, &t)
+            .and_then(|c| c.with_prediction_spread(spread))
+            .map_err(|e| RegistryError::Setup(e.to_string()))
+    }
 }
 
 impl ModelOp for Setup<'_> {
     type Output = Result<Box<dyn Controller>, RegistryError>;
 
     fn apply<M: OcpModel + Default + Send + 'static>(self, model: M) -> Self::Output {
-        MpcController::new(self.name, self.map, model, self.settings, self.tuning)
-            .and_then(|c| c.with_prediction_spread(self.spread))
-            .map(|c| Box::new(c) as Box<dyn Controller>)
-            .map_err(|e| RegistryError::Setup(e.to_string()))
+        let c = self.controller(model)?;
+        Ok(Box::new(c))
     }
 }
 
@@ -484,7 +500,7 @@ mod tests {
             SqpSettings::real_time(SOLVE_BUDGET).expect("a positive budget")
         );
         assert_ne!(s, SqpSettings::default());
-        assert_eq!(s.qp_max_step_fraction, 0.999);
+        assert_eq!(s.qp_tol, 1e-7);
         assert_eq!(settings_for(SqpMode::Rti).mode, SqpMode::Rti);
         assert_eq!(
             SqpSettings {

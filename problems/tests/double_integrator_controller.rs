@@ -8,11 +8,14 @@
 mod common;
 
 use common::{loaded_solver, standing, DT};
-use ocp_runtime::SqpSettings;
-use problems::controller::{Action, BrakeReason, Human, Observation, RobotState};
+use ocp_runtime::{OcpSolver, SolveResult, SolveStatus, SqpSettings};
+use problems::controller::{Action, BrakeReason, Controller, Human, Observation, RobotState};
 use problems::double_integrator::{DiMpcDc, DiOurs};
 use problems::escape::STALL_SPEED;
+use problems::mpc::SolveHook;
 use problems::registry::{self, Kind, Robot};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 const GOAL: [f64; 2] = [0.0, 4.0];
 const START: [f64; 2] = [3.99, 0.34];
@@ -195,4 +198,107 @@ fn a_failed_step_names_its_constraint_and_soft_steps_report_exactness() {
     });
     assert!(!d.solver_failed, "{d:?}");
     assert_eq!(soft.penalty_exact(), Some(true));
+}
+
+/// What a hook saw of one solve: the data, the starting point, and the outcome.
+struct Seen {
+    x0: Vec<f64>,
+    p: Vec<f64>,
+    obstacles: Vec<Vec<f64>>,
+    start: Option<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    status: SolveStatus,
+    u0: Vec<f64>,
+}
+
+struct Recorder {
+    log: Arc<Mutex<Vec<Seen>>>,
+}
+
+impl SolveHook<DiOurs> for Recorder {
+    fn before_solve(&mut self, s: &OcpSolver<DiOurs>) {
+        let lay = s.layout();
+        let nlp = s.nlp();
+        let start = s.is_warm().then(|| {
+            (
+                s.primal().to_vec(),
+                s.multipliers().to_vec(),
+                s.lower_bound_multipliers().to_vec(),
+                s.upper_bound_multipliers().to_vec(),
+            )
+        });
+        let obstacles = (0..=lay.horizon)
+            .flat_map(|k| (0..lay.obstacles).map(move |i| (k, i)))
+            .map(|(k, i)| nlp.obstacle(k, i).to_vec())
+            .collect();
+        self.log.lock().unwrap().push(Seen {
+            x0: nlp.initial_state().to_vec(),
+            p: nlp.params().to_vec(),
+            obstacles,
+            start,
+            status: SolveStatus::InvalidInput,
+            u0: Vec::new(),
+        });
+    }
+
+    fn after_solve(&mut self, s: &OcpSolver<DiOurs>, r: &SolveResult, _: Duration) {
+        let mut log = self.log.lock().unwrap();
+        let seen = log.last_mut().expect("before_solve came first");
+        seen.status = r.status;
+        seen.u0 = s.input(0).to_vec();
+    }
+}
+
+/// The hook sees every solve of a step, the stall escape's included (the pocket's first plan
+/// stalls, so the step makes more than one), and what it sees is enough to replay each solve
+/// in a fresh solver to the same status and first input.
+#[test]
+fn the_solve_hook_sees_every_solve_and_each_one_replays() {
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let settings = registry::settings_for_kind(Kind::Ours, registry::settings());
+    let setup = registry::Setup {
+        robot: Robot::DoubleIntegrator,
+        kind: Kind::Ours,
+        gamma: Some(GAMMA),
+        overrides: &[],
+        settings,
+    };
+    let recorder = Recorder {
+        log: Arc::clone(&log),
+    };
+    let mut c = setup
+        .controller(DiOurs)
+        .expect("controller")
+        .with_hook(Box::new(recorder));
+    let humans = humans();
+    let obs = Observation {
+        robot: robot_at_rest(),
+        goal: GOAL,
+        humans: &humans,
+        time_step: DT,
+    };
+    for _ in 0..2 {
+        assert!(!c.act(&obs).solver_failed);
+    }
+    let log = log.lock().unwrap();
+    assert!(log.len() > 2, "{} solves in two steps", log.len());
+    assert!(log[0].start.is_none(), "the first solve of the episode starts cold");
+    let mut s = OcpSolver::new(DiOurs, settings).expect("solver");
+    let lay = s.layout();
+    for (j, seen) in log.iter().enumerate() {
+        s.set_initial_state(&seen.x0).unwrap();
+        s.set_params(&seen.p).unwrap();
+        for (n, o) in seen.obstacles.iter().enumerate() {
+            s.set_obstacle(n / lay.obstacles, n % lay.obstacles, o).unwrap();
+        }
+        match &seen.start {
+            None => s.reset_warm_start(),
+            Some((z, lam, lower, upper)) => {
+                s.set_warm_start(z, Some(lam)).unwrap();
+                s.set_bound_multipliers(lower, upper).unwrap();
+            }
+        }
+        let r = s.solve();
+        assert_eq!(r.status, seen.status, "solve {j}");
+        assert_eq!(s.input(0), &seen.u0[..], "solve {j}");
+    }
 }

@@ -149,6 +149,8 @@ impl What {
     }
 }
 
+/// One benchmark group per stage function of `spec`. Longer than most functions: it is a flat
+/// list of criterion registrations sharing the same sampled points.
 fn bench_spec<M: OcpModel + Default>(c: &mut Criterion, spec: &str, seed: u64) {
     let model = M::default();
     let pts = points(&model, seed);

@@ -240,81 +240,105 @@ fn run<M: OcpModel + Default>(spec: &str) -> Summary {
         }
         let pp = inst.nlp_params();
         let z0 = initial_guess(inst, man.n, man.nu, man.horizon);
-        let mut err = eval_error(&mut s, &mut nlp, &z0, &pp);
-        if let Some(z) = &inst.z {
-            err = err.max(eval_error(&mut s, &mut nlp, z, &pp));
-        }
-        sum.max_eval_err = sum.max_eval_err.max(err);
-        if let (Some(z), Some(lg), Some(lx)) = (&inst.z, &inst.lam_g, &inst.lam_x) {
-            // The checker itself, on IPOPT's solution and multipliers.
-            let k = nlp.kkt(z, &pp, &inst.p, lg, lx);
-            sum.max_kkt_ipopt = sum.max_kkt_ipopt.max(k.max());
-            if !(k.max() <= KKT_TOL) {
-                sum.failures
-                    .push(format!("instance {}: IPOPT's own KKT {k:?}", inst.id));
-            }
-        }
-        if !(err <= EVAL_TOL) {
-            sum.failures.push(format!(
-                "instance {}: NLP evaluation differs by {err:e}",
-                inst.id
-            ));
-        }
+        check_evaluation(&mut sum, &mut s, &mut nlp, inst, &z0, &pp);
         s.set_warm_start(&z0, None).expect("initial guess");
         let r = s.solve();
         if r.restarts > 0 && r.status == SolveStatus::Solved {
             sum.restarted += 1;
         }
-        match inst.status.as_str() {
-            "Solve_Succeeded" if inst.success => {
-                if r.status != SolveStatus::Solved {
-                    let k = our_kkt(&s, &mut nlp, &pp, &inst.p);
-                    sum.fail_solve(inst.id, format!("{}; CasADi KKT {k:?}", describe(inst, &r)));
-                    continue;
-                }
-                let du = input_difference(&s, inst.u.as_ref().expect("IPOPT inputs"));
-                if du <= U_TOL {
-                    sum.agreed += 1;
-                    sum.max_du_agreed = sum.max_du_agreed.max(du);
-                    continue;
-                }
-                let k = our_kkt(&s, &mut nlp, &pp, &inst.p);
-                let text = format!(
-                    "{}; max |du| {du:.3e}, CasADi KKT {k:?}",
-                    describe(inst, &r)
-                );
-                if k.max() <= KKT_TOL {
-                    sum.other_minimum += 1;
-                    if inst.objective.is_some_and(|f| r.objective < f) {
-                        sum.other_lower += 1;
-                    }
-                    sum.max_kkt_other = sum.max_kkt_other.max(k.max());
-                    sum.notes.push(format!("other minimum: {text}"));
-                } else {
-                    sum.fail_solve(inst.id, text);
-                }
-            }
-            "Infeasible_Problem_Detected" if hard => {
-                if r.status == SolveStatus::Infeasible {
-                    sum.infeasible_agreed += 1;
-                    continue;
-                }
-                let k = our_kkt(&s, &mut nlp, &pp, &inst.p);
-                let text = format!("{}; CasADi KKT {k:?}", describe(inst, &r));
-                if r.status == SolveStatus::Solved && k.max() <= KKT_TOL {
-                    // A KKT point of the CasADi NLP: the instance is feasible after all
-                    // (IPOPT's infeasibility detection is local).
-                    sum.feasible_after_all += 1;
-                    sum.notes.push(format!("feasible after all: {text}"));
-                } else {
-                    sum.fail_solve(inst.id, text);
-                }
-            }
-            _ => sum.skipped += 1,
-        }
+        judge(&mut sum, &s, &mut nlp, inst, &pp, &r, hard);
     }
     sum.time = start.elapsed();
     sum
+}
+
+/// Checks the runtime's NLP against CasADi's at the initial guess and IPOPT's solution, and
+/// the KKT checker itself on IPOPT's solution.
+fn check_evaluation<M: OcpModel>(
+    sum: &mut Summary,
+    s: &mut OcpSolver<M>,
+    nlp: &mut CasadiNlp,
+    inst: &Instance,
+    z0: &[f64],
+    pp: &[f64],
+) {
+    let mut err = eval_error(s, nlp, z0, pp);
+    if let Some(z) = &inst.z {
+        err = err.max(eval_error(s, nlp, z, pp));
+    }
+    sum.max_eval_err = sum.max_eval_err.max(err);
+    if let (Some(z), Some(lg), Some(lx)) = (&inst.z, &inst.lam_g, &inst.lam_x) {
+        // The checker itself, on IPOPT's solution and multipliers.
+        let k = nlp.kkt(z, pp, &inst.p, lg, lx);
+        sum.max_kkt_ipopt = sum.max_kkt_ipopt.max(k.max());
+        if !(k.max() <= KKT_TOL) {
+            sum.failures
+                .push(format!("instance {}: IPOPT's own KKT {k:?}", inst.id));
+        }
+    }
+    if !(err <= EVAL_TOL) {
+        sum.failures.push(format!(
+            "instance {}: NLP evaluation differs by {err:e}",
+            inst.id
+        ));
+    }
+}
+
+/// Holds our solve of `inst` against IPOPT's: the same solution (inputs within [`U_TOL`]) or
+/// another certified KKT point, or the same infeasibility verdict on a hard spec.
+fn judge<M: OcpModel>(
+    sum: &mut Summary,
+    s: &OcpSolver<M>,
+    nlp: &mut CasadiNlp,
+    inst: &Instance,
+    pp: &[f64],
+    r: &SolveResult,
+    hard: bool,
+) {
+    match inst.status.as_str() {
+        "Solve_Succeeded" if inst.success => {
+            if r.status != SolveStatus::Solved {
+                let k = our_kkt(s, nlp, pp, &inst.p);
+                sum.fail_solve(inst.id, format!("{}; CasADi KKT {k:?}", describe(inst, r)));
+                return;
+            }
+            let du = input_difference(s, inst.u.as_ref().expect("IPOPT inputs"));
+            if du <= U_TOL {
+                sum.agreed += 1;
+                sum.max_du_agreed = sum.max_du_agreed.max(du);
+                return;
+            }
+            let k = our_kkt(s, nlp, pp, &inst.p);
+            let text = format!("{}; max |du| {du:.3e}, CasADi KKT {k:?}", describe(inst, r));
+            if k.max() <= KKT_TOL {
+                sum.other_minimum += 1;
+                if inst.objective.is_some_and(|f| r.objective < f) {
+                    sum.other_lower += 1;
+                }
+                sum.max_kkt_other = sum.max_kkt_other.max(k.max());
+                sum.notes.push(format!("other minimum: {text}"));
+            } else {
+                sum.fail_solve(inst.id, text);
+            }
+        }
+        "Infeasible_Problem_Detected" if hard => {
+            if r.status == SolveStatus::Infeasible {
+                sum.infeasible_agreed += 1;
+                return;
+            }
+            let k = our_kkt(s, nlp, pp, &inst.p);
+            let text = format!("{}; CasADi KKT {k:?}", describe(inst, r));
+            if r.status == SolveStatus::Solved && k.max() <= KKT_TOL {
+                // A KKT point of the CasADi NLP: the instance is feasible after all
+                // (IPOPT's infeasibility detection is local).
+                sum.feasible_after_all += 1;
+                sum.notes.push(format!("feasible after all: {text}"));
+            } else {
+                sum.fail_solve(inst.id, text);
+            }
+        }
+        _ => sum.skipped += 1,
+    }
 }
 
 struct Run;

@@ -68,10 +68,10 @@
 //! non-finite entry is refused ([`SolveStatus::InvalidInput`]) rather than projected.
 
 use crate::active_set::ActiveSetQp;
-use crate::clarabel_qp::ClarabelQp;
+use crate::clarabel_qp::{ClarabelQp, ClarabelSettings};
 use crate::convexify::Convexifier;
 use crate::nlp::{Nlp, NlpShape};
-use crate::qp::{QpAssembly, QpBackend, QpStatus};
+use crate::qp::{QpAssembly, QpBackend, QpRequest, QpStatus};
 use crate::settings::{Multistart, SettingsError, SqpMode, SqpSettings};
 use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
 use std::time::{Duration, Instant};
@@ -147,17 +147,21 @@ impl<P: Nlp> SqpSolver<P> {
     /// # Errors
     /// The NLP's structure is inconsistent ([`NlpShape::validate`]).
     pub fn new(nlp: P, settings: SqpSettings) -> Result<Self, ShapeError> {
-        Self::with_backend(nlp, settings)
+        Self::with_backend(nlp, settings, &ClarabelSettings::default())
     }
 }
 
 impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
-    /// Validates the NLP's structure and allocates every buffer, with the QP backend `B`
-    /// (`SqpSolver::<_, MyBackend>::with_backend(nlp, settings)`).
+    /// Validates the NLP's structure and allocates every buffer, with the QP backend `B` and
+    /// its own settings (`SqpSolver::<_, MyBackend>::with_backend(nlp, settings, &backend)`).
     ///
     /// # Errors
     /// The NLP's structure is inconsistent ([`NlpShape::validate`]).
-    pub fn with_backend(nlp: P, settings: SqpSettings) -> Result<Self, ShapeError> {
+    pub fn with_backend(
+        nlp: P,
+        settings: SqpSettings,
+        backend: &B::Settings,
+    ) -> Result<Self, ShapeError> {
         let shape = nlp.shape().clone();
         shape.validate().map_err(ShapeError)?;
         let conv = Convexifier::new(&shape);
@@ -168,17 +172,18 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         Ok(SqpSolver {
             qp_tight: B::create(
                 s.clone(),
-                &SqpSettings {
-                    qp_tol: (settings.qp_tol * 1e-3).max(1e-12).min(settings.qp_tol),
-                    ..settings
+                QpRequest {
+                    tol: (settings.qp_tol * 1e-3).max(1e-12).min(settings.qp_tol),
+                    ..QpRequest::of(&settings)
                 },
+                backend,
             ),
             guess: settings
                 .qp_active_set_guess
                 .and_then(|k| ActiveSetQp::new(&s, k)),
             yg: vec![0.0; m + nl + nu],
-            qp: B::create(s, &settings),
-            qp_el: B::create(s_el, &settings),
+            qp: B::create(s, QpRequest::of(&settings), backend),
+            qp_el: B::create(s_el, QpRequest::of(&settings), backend),
             conv,
             asm,
             z: vec![0.0; n],

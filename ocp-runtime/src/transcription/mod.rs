@@ -362,6 +362,27 @@ impl<M: OcpModel> OcpNlp<M> {
     pub fn initial_state(&self) -> &[f64] {
         &self.par.x_init
     }
+    /// The global parameters, in the order of `layout().params`.
+    pub fn params(&self) -> &[f64] {
+        &self.par.p
+    }
+    /// The per-stage parameters of stage `k` (k = 0..=N; an empty slice beyond).
+    pub fn stage_params(&self, k: usize) -> &[f64] {
+        let ns = self.d.ns;
+        self.par.s.get(k * ns..(k + 1) * ns).unwrap_or(&[])
+    }
+    /// The values of obstacle `i` at stage `k` (k = 0..=N, i = 0..M-1; an empty slice beyond),
+    /// in the order of `layout().obstacle_fields`.
+    pub fn obstacle(&self, k: usize, i: usize) -> &[f64] {
+        let (mo, no) = (self.d.mo, self.d.no);
+        if i >= mo {
+            return &[];
+        }
+        self.par
+            .obs
+            .get((k * mo + i) * no..(k * mo + i + 1) * no)
+            .unwrap_or(&[])
+    }
 
     /// The smallest barrier value of the distance constraints at the initial state and the
     /// stage-0 obstacles, over every distance constraint and obstacle; `None` for a model
@@ -460,7 +481,8 @@ impl<M: OcpModel> OcpNlp<M> {
     }
     /// Sets the multipliers of the first (stage-0) row of each D-CBF chain, hard or soft, to
     /// zero, after [`shift_rows`](Self::shift_rows) gave them those of the previous plan's
-    /// stage-1 rows. See [`OcpSolver::set_cold_first_barrier_rows`](crate::OcpSolver::set_cold_first_barrier_rows)
+    /// stage-1 rows. See
+    /// [`OcpSolver::zero_first_barrier_multipliers`](crate::OcpSolver::zero_first_barrier_multipliers)
     /// for when that is the better guess.
     pub fn cold_first_barrier_rows(&self, lam: &mut [f64]) {
         for s in &self.safety {

@@ -1,0 +1,138 @@
+//! Solver benchmark on closed-loop CrowdNav instances.
+//!
+//!     solver-bench [--cases K] [--repeat R] [--gamma G] [--instances PATH] [--timings PATH]
+//!
+//! 1. Runs closed-loop CrowdNav episodes (test cases `0..K`, 5 humans, time step 0.2 s) for
+//!    both robots and every MPC controller (MPC-DC; MPC-D-CBF, SCMPC-CBF and Ours at
+//!    `gamma = G`), each the registry's own `MpcController` with its closed-loop settings.
+//!    A [`SolveHook`](problems::mpc::SolveHook) records every solve the controller makes (the
+//!    stall escape's included) as an instance, with the data and the starting point it had.
+//! 2. Replays every instance `R` times with full SQP and with one real-time iteration (RTI),
+//!    each from the recorded starting point, and keeps the per-instance wall times of
+//!    `solve()`.
+//! 3. Writes the instances in the input format of `codegen/bench_ipopt.py` and our timings,
+//!    and prints a summary.
+//!
+//! The replay restores the primal point and every multiplier (the bound multipliers from
+//! `mu_upper - mu_lower`, exact since at most one of the two is non-zero; they enter the
+//! convergence test before the first QP, the active set guessed for it and the blend of a
+//! shortened first step). The summary reports how often the replay reproduces the
+//! closed-loop status and first input.
+
+mod output;
+mod record;
+mod replay;
+
+use clap::Parser;
+use problems::registry::{self, Kind, Robot};
+use record::{ClosedLoop, Instance};
+use replay::{NewTimed, Replay, Timing};
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser, Debug)]
+#[command(about = "Times our SQP and RTI on recorded closed-loop CrowdNav MPC instances")]
+struct Args {
+    /// Test cases 0..K per robot and controller.
+    #[arg(long, default_value_t = 10)]
+    cases: u32,
+    /// Timed replays per instance and solver mode.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    repeat: u32,
+    /// CBF decay rate of MPC-D-CBF, SCMPC-CBF and Ours.
+    #[arg(long, default_value_t = 0.10, value_parser = gamma)]
+    gamma: f64,
+    /// Output: the instances, in the input format of codegen/bench_ipopt.py.
+    #[arg(long, default_value = "bench/out/instances.json")]
+    instances: PathBuf,
+    /// Output: our timings per instance.
+    #[arg(long, default_value = "bench/out/ours.json")]
+    timings: PathBuf,
+}
+
+fn gamma(s: &str) -> Result<f64, String> {
+    let g: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    registry::check_gamma(g).map_err(|e| e.to_string())
+}
+
+/// Every instance met in closed loop, robot by robot and controller by controller.
+fn record(args: &Args) -> Result<Vec<Instance>, String> {
+    let mut all = Vec::new();
+    for robot in [Robot::DoubleIntegrator, Robot::Unicycle] {
+        for kind in Kind::ALL {
+            let run = ClosedLoop {
+                robot,
+                kind,
+                gamma: args.gamma,
+                cases: args.cases,
+            };
+            let v = registry::with_model(robot, kind, run)?;
+            eprintln!(
+                "closed loop {robot:?} {}: {} instances",
+                kind.name(),
+                v.len()
+            );
+            all.extend(v);
+        }
+    }
+    Ok(all)
+}
+
+/// The timed replays of every instance: the repetitions are the outer loop, so that a burst of
+/// load on the shared machine hits one repetition of many instances rather than every
+/// repetition of a few.
+fn replay(all: &[Instance], repeat: u32) -> Result<(Vec<Timing>, Vec<Timing>), String> {
+    let mut sqp = vec![Timing::default(); all.len()];
+    let mut rti = vec![Timing::default(); all.len()];
+    let mut specs: Vec<&str> = all.iter().map(|i| i.spec).collect();
+    specs.dedup();
+    let by_spec: Vec<Vec<usize>> = specs
+        .iter()
+        .map(|s| (0..all.len()).filter(|&i| all[i].spec == *s).collect())
+        .collect();
+    let mut timed: Vec<Box<dyn Replay>> = Vec::new();
+    for idx in &by_spec {
+        let first = &all[idx[0]];
+        timed.push(registry::with_model(
+            first.robot,
+            first.kind,
+            NewTimed(first.kind),
+        )?);
+    }
+    for rep in 0..repeat {
+        for (t, idx) in timed.iter_mut().zip(&by_spec) {
+            t.replay(all, idx, &mut sqp, &mut rti);
+        }
+        eprintln!("replay {}/{repeat} done", rep + 1);
+    }
+    Ok((sqp, rti))
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let start = Instant::now();
+    let all = record(args)?;
+    let (sqp, rti) = replay(&all, args.repeat)?;
+    output::write(&args.instances, &output::instances_json(&all))?;
+    let run = json!({ "cases": args.cases, "repeat": args.repeat, "gamma": args.gamma });
+    output::write(&args.timings, &output::timings_json(&all, &sqp, &rti, run))?;
+    output::print_summary(&all, &sqp, &rti, args.cases, args.repeat as usize);
+    println!(
+        "wrote {} and {} ({:.1} s)",
+        args.instances.display(),
+        args.timings.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(&Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("solver-bench: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,184 @@
+//! The two outputs (the instances for `codegen/bench_ipopt.py`, our timings) and the printed
+//! summary.
+
+use crate::record::Instance;
+use crate::replay::{median, percentile, Timing};
+use problems::registry::{self, Kind, Robot};
+use serde_json::{json, Map, Value};
+use std::path::Path;
+
+fn robot_name(robot: Robot) -> &'static str {
+    match robot {
+        Robot::DoubleIntegrator => "double integrator",
+        Robot::Unicycle => "unicycle",
+    }
+}
+
+fn status_name(s: ocp_runtime::SolveStatus) -> String {
+    format!("{s:?}")
+}
+
+/// The fields every record of both outputs carries, merged into `rest`.
+fn with_header(id: usize, inst: &Instance, mut rest: Value) -> Value {
+    if let Value::Object(m) = &mut rest {
+        m.extend([
+            ("id".to_string(), json!(id)),
+            ("spec".to_string(), json!(inst.spec)),
+            ("robot".to_string(), json!(robot_name(inst.robot))),
+            ("controller".to_string(), json!(inst.kind.name())),
+            ("case".to_string(), json!(inst.case)),
+            ("step".to_string(), json!(inst.step)),
+            ("cold_start".to_string(), json!(inst.cold)),
+        ]);
+    }
+    rest
+}
+
+/// The instances in the input format of `codegen/bench_ipopt.py`: the warm start in CasADi's
+/// sign convention (`lam_g = -lambda`, `lam_x = mu_upper - mu_lower`).
+pub fn instances_json(all: &[Instance]) -> Value {
+    let records = all.iter().enumerate().map(|(id, inst)| {
+        let p_named: Map<String, Value> = inst
+            .param_names
+            .iter()
+            .zip(&inst.p)
+            .map(|(n, v)| (n.to_string(), json!(v)))
+            .collect();
+        let body = json!({
+            "x_init": inst.x_init,
+            "p": inst.p,
+            "p_named": p_named,
+            "obstacles": inst.obstacles,
+            "z_warm": inst.z,
+            "lam_g_warm": inst.lam.iter().map(|l| -l).collect::<Vec<f64>>(),
+            "lam_x_warm": inst.lam_x,
+            "ours_status": status_name(inst.status),
+            "ours_u0": inst.u0,
+        });
+        with_header(id, inst, body)
+    });
+    Value::Array(records.collect())
+}
+
+fn timing_json(t: &Timing) -> Value {
+    json!({
+        "t_min": t.times.iter().copied().fold(f64::INFINITY, f64::min),
+        "t_median": median(&t.times),
+        "t_all": t.times,
+        "status": t.status.map(status_name),
+        "success": t.status.is_some_and(|s| s.is_ok()),
+        "sqp_iterations": t.sqp_iterations,
+        "qp_iterations": t.qp_iterations,
+        "u0": t.u0,
+    })
+}
+
+/// Our timings: the run's settings and, per instance, the closed-loop solve and both replays.
+pub fn timings_json(all: &[Instance], sqp: &[Timing], rti: &[Timing], run: Value) -> Value {
+    let records = all.iter().enumerate().map(|(id, inst)| {
+        let body = json!({
+            "closed_loop": {
+                "t": inst.closed_loop_time,
+                "status": status_name(inst.status),
+                "u0": inst.u0,
+            },
+            "sqp": timing_json(&sqp[id]),
+            "rti": timing_json(&rti[id]),
+        });
+        with_header(id, inst, body)
+    });
+    let mut out = run;
+    if let Value::Object(m) = &mut out {
+        m.insert(
+            "settings".to_string(),
+            json!(format!("{:?}", registry::settings())),
+        );
+        m.insert(
+            "soft_iteration_limit".to_string(),
+            json!(registry::SOFT_ITERATION_LIMIT),
+        );
+        m.insert(
+            "timer".to_string(),
+            json!("std::time::Instant around OcpSolver::solve()"),
+        );
+        m.insert("instances".to_string(), Value::Array(records.collect()));
+    }
+    out
+}
+
+/// Writes `v` to `path`, creating its directory.
+pub fn write(path: &Path, v: &Value) -> Result<(), String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    let text = serde_json::to_string(v).map_err(|e| e.to_string())?;
+    std::fs::write(path, text + "\n").map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// Prints how often the replay reproduces the closed loop, and the median and p99 of the
+/// per-instance median times per robot and controller.
+pub fn print_summary(all: &[Instance], sqp: &[Timing], rti: &[Timing], cases: u32, repeat: usize) {
+    let replay_same = all
+        .iter()
+        .zip(sqp)
+        .filter(|(i, t)| t.status == Some(i.status) && max_abs_diff(&t.u0, &i.u0) <= 1e-9)
+        .count();
+    let cold = all.iter().filter(|i| i.cold).count();
+    println!(
+        "{} instances ({cold} cold starts) from {cases} cases x 2 robots x 4 controllers; {repeat} repeats",
+        all.len()
+    );
+    println!(
+        "replay reproduces the closed-loop status and u0 (|du0| <= 1e-9) on {replay_same} of {}",
+        all.len()
+    );
+    println!(
+        "{:<18} {:<10} {:>6} {:>8} {:>11} {:>11} {:>11} {:>11}",
+        "robot", "controller", "inst", "solved", "SQP med", "SQP p99", "RTI med", "RTI p99"
+    );
+    for (label, idx) in groups(all) {
+        let ts: Vec<f64> = idx.iter().map(|&i| median(&sqp[i].times)).collect();
+        let tr: Vec<f64> = idx.iter().map(|&i| median(&rti[i].times)).collect();
+        let solved = idx
+            .iter()
+            .filter(|&&i| sqp[i].status.is_some_and(|s| s.is_ok()))
+            .count();
+        println!(
+            "{label} {:>6} {:>8} {:>8.3} ms {:>8.3} ms {:>8.3} ms {:>8.3} ms",
+            idx.len(),
+            solved,
+            median(&ts) * 1e3,
+            percentile(&ts, 99.0) * 1e3,
+            median(&tr) * 1e3,
+            percentile(&tr, 99.0) * 1e3,
+        );
+    }
+}
+
+/// The summary's rows: each robot and controller, then all instances.
+fn groups(all: &[Instance]) -> Vec<(String, Vec<usize>)> {
+    let mut groups = Vec::new();
+    for robot in [Robot::DoubleIntegrator, Robot::Unicycle] {
+        for kind in Kind::ALL {
+            let idx = (0..all.len())
+                .filter(|&i| all[i].robot == robot && all[i].kind == kind)
+                .collect();
+            groups.push((
+                format!("{:<18} {:<10}", robot_name(robot), kind.name()),
+                idx,
+            ));
+        }
+    }
+    groups.push((
+        format!("{:<18} {:<10}", "all", ""),
+        (0..all.len()).collect(),
+    ));
+    groups
+}

@@ -340,6 +340,7 @@ pub fn emit(m: &mut Model) -> TokenStream {
     let (attrs, vis, name) = (&h.attrs, &h.vis, &h.name);
     let n = m.states.len() + m.inputs.len();
     let values = crate::values::emit(m);
+    let spec_json = crate::export::json(m);
     quote! {
         #(#attrs)*
         #[derive(Clone, Copy, Debug, Default)]
@@ -347,6 +348,9 @@ pub fn emit(m: &mut Model) -> TokenStream {
 
         impl #name {
             #consts
+            /// The spec's portable description: layout and expression DAGs (schema v1 of
+            /// `codegen/README.md`).
+            pub const SPEC_JSON: &'static str = #spec_json;
         }
 
         #values
@@ -381,6 +385,9 @@ pub fn emit(m: &mut Model) -> TokenStream {
             }
             fn hessian(&self, f: ::ocp::__private::StageFn, a: &::ocp::__private::StageArgs<'_>, weights: &[f64], out: &mut [f64]) {
                 match f { #(#hes)* _ => {} }
+            }
+            fn spec_json(&self) -> ::core::option::Option<&'static str> {
+                ::core::option::Option::Some(Self::SPEC_JSON)
             }
         }
     }

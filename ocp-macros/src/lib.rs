@@ -125,9 +125,11 @@
 //!
 //! `struct Name;` (deriving `Clone, Copy, Debug, Default`), inherent constants `NX, NU, NP, NS,
 //! NO, HORIZON, OBSTACLES` and index constants `STATE_<NAME>`, `INPUT_<NAME>`, `PARAM_<NAME>`,
-//! `STAGE_PARAM_<NAME>` (first element of a vector), and the `OcpModel` impl. The emitted code
-//! names the runtime as `::ocp::__private`, so the crate using the macro depends on the `ocp`
-//! facade, which re-exports both.
+//! `STAGE_PARAM_<NAME>` (first element of a vector), `SPEC_JSON` (the spec's portable
+//! description: layout, bounds, safety lines and every function's expression DAG, schema v1 of
+//! `codegen/README.md`, also returned by `OcpModel::spec_json`), and the `OcpModel` impl. The
+//! emitted code names the runtime as `::ocp::__private`, so the crate using the macro depends on
+//! the `ocp` facade, which re-exports both.
 //!
 //! Next to the model, with the model's visibility, come the structs that carry its values by
 //! name (deriving `Clone, Copy, Debug, PartialEq`, one public field per declaration in spec
@@ -192,6 +194,7 @@ mod ctxt;
 mod degree;
 mod diff;
 mod emit;
+mod export;
 mod ir;
 mod items;
 mod keyword;

@@ -254,4 +254,10 @@ pub trait OcpModel {
     }
     /// Lower triangle of `sum_i weights[i] * Hessian(F_i)`, in the order of `info(f).hessian`.
     fn hessian(&self, f: StageFn, a: &StageArgs<'_>, weights: &[f64], out: &mut [f64]);
+    /// The spec's portable description as JSON (schema v1, documented in `codegen/README.md`):
+    /// layout, bounds, safety lines and every function as an expression DAG. A model emitted by
+    /// `ocp!` returns its `SPEC_JSON`; a hand-written one has none.
+    fn spec_json(&self) -> Option<&'static str> {
+        None
+    }
 }

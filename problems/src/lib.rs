@@ -7,6 +7,8 @@
 pub mod controller;
 pub mod double_integrator;
 pub mod escape;
+pub mod examples;
+pub mod exports;
 pub mod fuzz;
 pub mod mpc;
 pub mod prediction;

@@ -1,0 +1,109 @@
+//! The spec exports of every model in the workspace (schema v1 of `codegen/README.md`), and
+//! their committed copies in `codegen/exports/`.
+//!
+//! `cargo run -p problems --bin export-specs -- codegen/exports` writes one `<name>.json` per
+//! model of [`MODELS`]; the test of this module fails when a committed file differs from the
+//! model's `SPEC_JSON`.
+
+use crate::double_integrator::{DiMpcDc, DiMpcDcbf, DiOurs, DiScmpcCbf};
+use crate::examples::{bicycle::Bicycle, cart_pole::CartPole, point_mass_3d::PointMass3d};
+use crate::unicycle::{UniMpcDc, UniMpcDcbf, UniOurs, UniScmpcCbf};
+use ocp_runtime::OcpModel;
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// A model usable from any thread.
+pub type Model = &'static (dyn OcpModel + Sync);
+
+/// Every model as `(export name, model)`: the paper's eight specs under their manifest names
+/// (`codegen/README.md`), then the three examples under their example names.
+pub static MODELS: [(&str, Model); 11] = [
+    ("di_dc", &DiMpcDc),
+    ("di_dcbf", &DiMpcDcbf),
+    ("di_scmpc", &DiScmpcCbf),
+    ("di_ours", &DiOurs),
+    ("uni_dc", &UniMpcDc),
+    ("uni_dcbf", &UniMpcDcbf),
+    ("uni_scmpc", &UniScmpcCbf),
+    ("uni_ours", &UniOurs),
+    ("point_mass_3d", &PointMass3d),
+    ("bicycle", &Bicycle),
+    ("cart_pole", &CartPole),
+];
+
+/// The command that rewrites the committed exports, for messages.
+pub const COMMAND: &str = "cargo run -p problems --bin export-specs -- codegen/exports";
+
+/// The export of `model`, or an error naming the model when it has none (a hand-written
+/// model).
+pub fn export(name: &str, model: Model) -> io::Result<&'static str> {
+    model.spec_json().ok_or_else(|| {
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("model {name} has no spec export"),
+        )
+    })
+}
+
+/// The file of export `name` in `dir`.
+pub fn path(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{name}.json"))
+}
+
+/// Writes `<dir>/<name>.json` for every model of [`MODELS`] (creating `dir`) and returns the
+/// paths written.
+pub fn write_all(dir: &Path) -> io::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)?;
+    let mut written = Vec::new();
+    for (name, model) in MODELS {
+        let file = path(dir, name);
+        std::fs::write(&file, export(name, model)?)?;
+        written.push(file);
+    }
+    Ok(written)
+}
+
+/// The models whose file in `dir` is missing or differs from their export, each with the
+/// reason.
+pub fn stale(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    for (name, model) in MODELS {
+        let file = path(dir, name);
+        let reason = match (std::fs::read_to_string(&file), export(name, model)) {
+            (_, Err(e)) => Some(e.to_string()),
+            (Err(e), _) => Some(format!("{}: {e}", file.display())),
+            (Ok(text), Ok(json)) if text != json => {
+                Some(format!("{} differs from the model", file.display()))
+            }
+            _ => None,
+        };
+        out.extend(reason);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn committed_exports_are_current() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../codegen/exports");
+        let stale = stale(&dir);
+        assert!(
+            stale.is_empty(),
+            "stale spec exports (rerun `{COMMAND}` from the workspace root):\n{}",
+            stale.join("\n")
+        );
+    }
+
+    #[test]
+    fn names_are_unique_and_exports_name_their_model() {
+        for (k, (name, model)) in MODELS.iter().enumerate() {
+            assert!(MODELS[..k].iter().all(|(n, _)| n != name), "{name} twice");
+            let json = export(name, *model).expect("export");
+            let head = format!("\"name\": \"{}\"", model.layout().name);
+            assert!(json.contains(&head), "{name}: no {head}");
+        }
+    }
+}

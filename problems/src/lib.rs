@@ -1,7 +1,8 @@
 //! The paper's controllers as short `ocp!` specs, and the controller layer that drives them.
 //!
-//! Every spec follows `docs/controllers.md`, the single definition shared with the CasADi twins
-//! in `codegen/`.
+//! Every paper spec follows `docs/controllers.md`, the single definition shared with the CasADi
+//! twins in `codegen/`; [`examples`] holds the specs of the controllers outside the paper, and
+//! [`exports`] the spec exports of all of them.
 #![warn(missing_docs)]
 
 pub mod controller;

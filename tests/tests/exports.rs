@@ -1,8 +1,9 @@
 //! The spec exports (schema v1 of `codegen/README.md`) against the models they describe: the
 //! layout read back from the JSON equals the model's `ModelLayout`, and every exported DAG,
 //! evaluated here by a small interpreter, gives the model's own values (bit for bit: the DAG is
-//! the one the generated code evaluates, node by node) and, in forward mode, its Jacobians, at
-//! random points, for every model of `problems::exports::MODELS`.
+//! the one the generated code evaluates, node by node) and, in forward mode with hyper-dual
+//! numbers, its Jacobians and weighted Hessians, at random points, for every model of
+//! `problems::exports::MODELS`.
 
 use ocp_runtime::model::{
     ModelLayout, OcpModel, SafetyKind, Scalar, SlackNorm, StageArgs, StageFn,
@@ -14,7 +15,7 @@ use serde_json::Value;
 
 /// Random points per model.
 const POINTS: usize = 200;
-/// Relative tolerance of the Jacobians, `|a - b| <= TOL * max(1, |b|)`.
+/// Relative tolerance of the Jacobians and Hessians, `|a - b| <= TOL * max(1, |b|)`.
 const TOL: f64 = 1e-12;
 
 /// One node of an exported DAG.
@@ -120,45 +121,96 @@ fn functions(doc: &Value, layout: &ModelLayout) -> Vec<Function> {
         .collect()
 }
 
-/// A value with its derivative along one direction.
+/// A value with its first derivatives along two directions `a`, `b` and its second
+/// derivative along both (hyper-dual number): `(f, f_a, f_b, f_ab)`.
 #[derive(Clone, Copy, Debug)]
-struct Dual(f64, f64);
+struct Hd(f64, f64, f64, f64);
 
-fn unary(op: &str, Dual(a, da): Dual) -> Dual {
+impl Hd {
+    /// `g(self)` from `g`, `g'` and `g''` at `self.0`.
+    fn chain(self, g: f64, g1: f64, g2: f64) -> Hd {
+        let Hd(_, a, b, ab) = self;
+        Hd(g, g1 * a, g1 * b, g2 * a * b + g1 * ab)
+    }
+
+    /// `g(self, y)` from `g`, its gradient `[gx, gy]` and Hessian `[gxx, gxy, gyy]`.
+    fn chain2(self, y: Hd, g: f64, d: [f64; 2], h: [f64; 3]) -> Hd {
+        let (Hd(_, xa, xb, xab), Hd(_, ya, yb, yab)) = (self, y);
+        let ab = h[0] * xa * xb + h[1] * (xa * yb + xb * ya) + h[2] * ya * yb;
+        Hd(
+            g,
+            d[0] * xa + d[1] * ya,
+            d[0] * xb + d[1] * yb,
+            ab + d[0] * xab + d[1] * yab,
+        )
+    }
+}
+
+fn unary(op: &str, x: Hd) -> Hd {
+    let v = x.0;
     match op {
-        "neg" => Dual(-a, -da),
-        "sqrt" => Dual(a.sqrt(), da / (2.0 * a.sqrt())),
-        "exp" => Dual(a.exp(), da * a.exp()),
-        "ln" => Dual(a.ln(), da / a),
-        "sin" => Dual(a.sin(), da * a.cos()),
-        "cos" => Dual(a.cos(), -da * a.sin()),
-        "tan" => Dual(a.tan(), da * (1.0 + a.tan() * a.tan())),
-        "tanh" => Dual(a.tanh(), da * (1.0 - a.tanh() * a.tanh())),
+        "neg" => x.chain(-v, -1.0, 0.0),
+        "sqrt" => x.chain(v.sqrt(), 0.5 / v.sqrt(), -0.25 / (v * v.sqrt())),
+        "exp" => x.chain(v.exp(), v.exp(), v.exp()),
+        "ln" => x.chain(v.ln(), 1.0 / v, -1.0 / (v * v)),
+        "sin" => x.chain(v.sin(), v.cos(), -v.sin()),
+        "cos" => x.chain(v.cos(), -v.sin(), -v.cos()),
+        "tan" => {
+            let t = v.tan();
+            x.chain(t, 1.0 + t * t, 2.0 * t * (1.0 + t * t))
+        }
+        "tanh" => {
+            let t = v.tanh();
+            x.chain(t, 1.0 - t * t, -2.0 * t * (1.0 - t * t))
+        }
         _ => panic!("unknown unary op {op}"),
     }
 }
 
-fn binary(op: &str, Dual(a, da): Dual, Dual(b, db): Dual) -> Dual {
+fn binary(op: &str, x: Hd, y: Hd) -> Hd {
+    let (a, b) = (x.0, y.0);
     match op {
-        "add" => Dual(a + b, da + db),
-        "sub" => Dual(a - b, da - db),
-        "mul" => Dual(a * b, da * b + a * db),
-        "div" => Dual(a / b, (da * b - a * db) / (b * b)),
-        "atan2" => Dual(a.atan2(b), (b * da - a * db) / (a * a + b * b)),
-        "hypot" => Dual(a.hypot(b), (a * da + b * db) / a.hypot(b)),
-        "powf" => Dual(a.powf(b), a.powf(b) * (db * a.ln() + b * da / a)),
+        "add" => x.chain2(y, a + b, [1.0, 1.0], [0.0; 3]),
+        "sub" => x.chain2(y, a - b, [1.0, -1.0], [0.0; 3]),
+        "mul" => x.chain2(y, a * b, [b, a], [0.0, 1.0, 0.0]),
+        "div" => {
+            let (b2, b3) = (b * b, b * b * b);
+            x.chain2(y, a / b, [1.0 / b, -a / b2], [0.0, -1.0 / b2, 2.0 * a / b3])
+        }
+        "atan2" => {
+            let q = a * a + b * b;
+            let q2 = q * q;
+            let h = [-2.0 * a * b / q2, (a * a - b * b) / q2, 2.0 * a * b / q2];
+            x.chain2(y, a.atan2(b), [b / q, -a / q], h)
+        }
+        "hypot" => {
+            let r = a.hypot(b);
+            let r3 = r * r * r;
+            let h = [b * b / r3, -a * b / r3, a * a / r3];
+            x.chain2(y, r, [a / r, b / r], h)
+        }
+        "powf" => {
+            let (f, l) = (a.powf(b), a.ln());
+            let d = [b * a.powf(b - 1.0), f * l];
+            let h = [
+                b * (b - 1.0) * a.powf(b - 2.0),
+                a.powf(b - 1.0) * (1.0 + b * l),
+                f * l * l,
+            ];
+            x.chain2(y, f, d, h)
+        }
         _ => panic!("unknown binary op {op}"),
     }
 }
 
-/// The function's outputs at `a`, each with its derivative along variable `dir` of `[x; u]`
-/// (`None`: no direction, derivatives zero).
-fn eval(fun: &Function, a: &StageArgs<'_>, dir: Option<usize>) -> Vec<Dual> {
+/// The function's outputs at `a`, with their derivatives along the variables `da`, `db` of
+/// `[x; u]` (`None`: no direction, derivatives zero).
+fn eval(fun: &Function, a: &StageArgs<'_>, da: Option<usize>, db: Option<usize>) -> Vec<Hd> {
     let nx = a.x.len();
-    let mut v: Vec<Dual> = Vec::with_capacity(fun.nodes.len());
+    let mut v: Vec<Hd> = Vec::with_capacity(fun.nodes.len());
     for n in &fun.nodes {
         let d = match n {
-            Node::Const(c) => Dual(*c, 0.0),
+            Node::Const(c) => Hd(*c, 0.0, 0.0, 0.0),
             Node::Leaf(kind, i) => {
                 let (value, column) = match kind {
                     'x' => (a.x[*i], Some(*i)),
@@ -167,16 +219,20 @@ fn eval(fun: &Function, a: &StageArgs<'_>, dir: Option<usize>) -> Vec<Dual> {
                     's' => (a.s[*i], None),
                     _ => (a.o[*i], None),
                 };
-                Dual(
-                    value,
-                    f64::from(u8::from(column.is_some() && column == dir)),
-                )
+                let seed =
+                    |dir: Option<usize>| f64::from(u8::from(column.is_some() && column == dir));
+                Hd(value, seed(da), seed(db), 0.0)
             }
             Node::Unary(op, x) => unary(op, v[*x]),
             Node::Binary(op, x, y) => binary(op, v[*x], v[*y]),
             Node::Powi(x, k) => {
-                let Dual(b, db) = v[*x];
-                Dual(b.powi(*k), f64::from(*k) * b.powi(*k - 1) * db)
+                let (b, k) = (v[*x].0, *k);
+                let kf = f64::from(k);
+                v[*x].chain(
+                    b.powi(k),
+                    kf * b.powi(k - 1),
+                    kf * (kf - 1.0) * b.powi(k - 2),
+                )
             }
         };
         v.push(d);
@@ -280,10 +336,72 @@ fn uniform(rng: &mut StdRng, n: usize, lo: f64, hi: f64) -> Vec<f64> {
     (0..n).map(|_| rng.random_range(lo..=hi)).collect()
 }
 
-/// Values bit for bit and forward-mode Jacobians of every function at random points.
+/// `|a - b| <= TOL * max(1, |b|)`, or a message naming what differs.
+fn close(what: &str, dag: f64, model: f64) -> Result<(), String> {
+    let err = (dag - model).abs() / model.abs().max(1.0);
+    if err <= TOL {
+        Ok(())
+    } else {
+        Err(format!("{what}: export {dag}, model {model}"))
+    }
+}
+
+/// The values bit for bit, and the Jacobian and weighted Hessian to [`TOL`], of one function
+/// at one point.
+fn check_point(
+    model: &dyn OcpModel,
+    fun: &Function,
+    a: &StageArgs<'_>,
+    w: &[f64],
+) -> Result<(), String> {
+    let info = model.info(fun.f);
+    let n = a.x.len() + a.u.len();
+    if fun.outputs.len() != info.outputs {
+        return Err(format!(
+            "{} outputs, the model has {}",
+            fun.outputs.len(),
+            info.outputs
+        ));
+    }
+    let mut value = vec![0.0; info.outputs];
+    model.value(fun.f, a, &mut value);
+    let dag: Vec<f64> = eval(fun, a, None, None).iter().map(|d| d.0).collect();
+    if dag
+        .iter()
+        .zip(&value)
+        .any(|(d, v)| d.to_bits() != v.to_bits())
+    {
+        return Err(format!("values: export {dag:?}, model {value:?}"));
+    }
+    let mut jac = vec![0.0; info.jacobian.nnz()];
+    model.jacobian(fun.f, a, &mut jac);
+    let mut dense = vec![0.0; info.outputs * n];
+    for (k, v) in jac.iter().enumerate() {
+        dense[info.jacobian.rows[k] * n + info.jacobian.cols[k]] = *v;
+    }
+    let mut hes = vec![0.0; info.hessian.nnz()];
+    model.hessian(fun.f, a, &w[..info.outputs], &mut hes);
+    let mut lower = vec![0.0; n * n];
+    for (k, v) in hes.iter().enumerate() {
+        lower[info.hessian.rows[k] * n + info.hessian.cols[k]] = *v;
+    }
+    for i in 0..n {
+        for (row, d) in eval(fun, a, Some(i), None).iter().enumerate() {
+            close(&format!("d{row}/d{i}"), d.1, dense[row * n + i])?;
+        }
+        for j in 0..=i {
+            let d = eval(fun, a, Some(i), Some(j));
+            let h: f64 = d.iter().zip(w).map(|(d, w)| w * d.3).sum();
+            close(&format!("hessian ({i}, {j})"), h, lower[i * n + j])?;
+        }
+    }
+    Ok(())
+}
+
+/// [`check_point`] for every function at random points.
 fn check_functions(name: &str, model: &dyn OcpModel, funs: &[Function], rng: &mut StdRng) {
     let l = model.layout();
-    let n = l.nx() + l.nu();
+    let outputs = funs.iter().map(|f| f.outputs.len()).max().unwrap_or(0);
     for _ in 0..POINTS {
         // Parameters positive, so that every model's divisions, roots and logs are defined.
         let (x, u) = (
@@ -295,6 +413,7 @@ fn check_functions(name: &str, model: &dyn OcpModel, funs: &[Function], rng: &mu
             uniform(rng, l.ns(), 0.5, 1.5),
         );
         let o = uniform(rng, l.no(), -2.0, 2.0);
+        let w = uniform(rng, outputs, -1.0, 1.0);
         let a = StageArgs {
             x: &x,
             u: &u,
@@ -303,42 +422,8 @@ fn check_functions(name: &str, model: &dyn OcpModel, funs: &[Function], rng: &mu
             o: &o,
         };
         for fun in funs {
-            let info = model.info(fun.f);
-            assert_eq!(
-                fun.outputs.len(),
-                info.outputs,
-                "{name} {:?}: outputs",
-                fun.f
-            );
-            let mut value = vec![0.0; info.outputs];
-            model.value(fun.f, &a, &mut value);
-            let dag: Vec<f64> = eval(fun, &a, None).iter().map(|d| d.0).collect();
-            let same = dag
-                .iter()
-                .zip(&value)
-                .all(|(d, v)| d.to_bits() == v.to_bits());
-            assert!(
-                same,
-                "{name} {:?} at {a:?}: export {dag:?}, model {value:?}",
-                fun.f
-            );
-            let mut jac = vec![0.0; info.jacobian.nnz()];
-            model.jacobian(fun.f, &a, &mut jac);
-            let mut dense = vec![0.0; info.outputs * n];
-            for (k, v) in jac.iter().enumerate() {
-                dense[info.jacobian.rows[k] * n + info.jacobian.cols[k]] = *v;
-            }
-            for col in 0..n {
-                for (row, d) in eval(fun, &a, Some(col)).iter().enumerate() {
-                    let m = dense[row * n + col];
-                    let err = (d.1 - m).abs() / m.abs().max(1.0);
-                    assert!(
-                        err <= TOL,
-                        "{name} {:?} d{row}/d{col} at {a:?}: export {}, model {m}",
-                        fun.f,
-                        d.1
-                    );
-                }
+            if let Err(e) = check_point(model, fun, &a, &w) {
+                panic!("{name} {:?} at {a:?}: {e}", fun.f);
             }
         }
     }

@@ -46,6 +46,9 @@
 //! let mut next = [0.0; 4];
 //! m.value(StageFn::Dynamics, &a, &mut next);
 //! assert!((next[0] - (0.1 + 0.5 * 0.01 * 0.5)).abs() < 1e-15);
+//! // The spec's portable description (schema v1 of `codegen/README.md`).
+//! assert_eq!(m.spec_json(), Some(DiOurs::SPEC_JSON));
+//! assert!(DiOurs::SPEC_JSON.contains(r#""kind": "gcbf""#));
 //! ```
 //!
 //! # Grammar

@@ -429,18 +429,70 @@ fn check_functions(name: &str, model: &dyn OcpModel, funs: &[Function], rng: &mu
     }
 }
 
+ocp::ocp! {
+    /// Every operation of the schema, vector and stage parameters, state bounds, both path
+    /// kinds, two barriers, every safety kind with the squared l2 norm and a degree override,
+    /// and an `ode` expanded by `rk4`: what the models of `MODELS` leave out.
+    pub struct Everything;
+    horizon = 4;
+    states { px, py, th }
+    inputs { v, w }
+    params { dt = 0.1, k[2], r = 0.5, gamma = 0.2, alpha = 10.0, eta = 0.3 }
+    stage_params { ref_x, ref_y }
+    obstacles[2] { ox, oy }
+    ode {
+        px = v * th.cos();
+        py = v * th.sin();
+        th = w.tanh() + (0.1 * th).tan();
+    }
+    integrator = rk4(dt, substeps = 2);
+    stage_cost {
+        let e = (px - ref_x).powi(2) + (py - ref_y).powi(-2);
+        e + k[0] * v.exp() + k[1] * (w * w + 1.0).ln() + (v * v + 1.0).powf(k[0]) + th.atan2(px + 3.0)
+    }
+    terminal_cost { -(py * PI).sin() + (px * px + 1.0).sqrt() / k[1] }
+    bounds { v: -1.0..=1.0, w: -r..=r, px: ..=10.0, th: -(k[0] / 4.0).. }
+    path { v * v + w * w <= 4.0; px >= -10.0; }
+    barrier h { (px - ox).hypot(py - oy) - r }
+    barrier g { oy - py }
+    soft_dcbf(h, gamma, alpha, norm = l2sq);
+    gcbf(h, eta, degree = 2);
+    dcbf(g, gamma / 2.0);
+    distance(g);
+}
+
+/// The layout and every function of one export against its model.
+fn check_model(name: &str, model: &'static (dyn OcpModel + Sync), rng: &mut StdRng) {
+    let json = model.spec_json().expect("macro models have an export");
+    let doc: Value = serde_json::from_str(json).expect("valid JSON");
+    let layout = model.layout();
+    check_layout(&doc, layout);
+    let funs = functions(&doc, layout);
+    let expected = 5 + layout.barriers.len();
+    assert_eq!(funs.len(), expected, "{name}: one entry per stage function");
+    check_functions(name, model, &funs, rng);
+}
+
+#[test]
+fn every_operation_and_section_is_exported() {
+    let json = Everything::SPEC_JSON;
+    for op in [
+        "neg", "sqrt", "exp", "ln", "sin", "cos", "tan", "tanh", "add", "sub", "mul", "div",
+        "atan2", "hypot", "powf", "powi", "const", "x", "u", "p", "s", "o",
+    ] {
+        assert!(json.contains(&format!("\"op\": \"{op}\"")), "no {op} node");
+    }
+    for kind in ["distance", "dcbf", "soft_dcbf", "gcbf", "l2sq"] {
+        assert!(json.contains(&format!("\"{kind}\"")), "no {kind}");
+    }
+    check_model("Everything", &Everything, &mut StdRng::seed_from_u64(7));
+}
+
 #[test]
 fn exports_describe_their_models() {
     let mut rng = StdRng::seed_from_u64(19);
     for (name, model) in MODELS {
-        let json = model.spec_json().expect("macro models have an export");
-        let doc: Value = serde_json::from_str(json).expect("valid JSON");
-        let layout = model.layout();
-        check_layout(&doc, layout);
-        let funs = functions(&doc, layout);
-        let expected = 5 + layout.barriers.len();
-        assert_eq!(funs.len(), expected, "{name}: one entry per stage function");
-        check_functions(name, model, &funs, &mut rng);
+        check_model(name, model, &mut rng);
     }
 }
 

@@ -98,6 +98,21 @@ mod tests {
     }
 
     #[test]
+    fn a_written_folder_is_current_until_a_file_changes() {
+        let dir = std::env::temp_dir().join(format!("ocp-exports-{}", std::process::id()));
+        let files = write_all(&dir).expect("write");
+        assert_eq!(files.len(), MODELS.len());
+        assert_eq!(stale(&dir), Vec::<String>::new());
+        std::fs::write(&files[3], "{}").expect("spoil");
+        std::fs::remove_file(&files[5]).expect("remove");
+        let stale = stale(&dir);
+        std::fs::remove_dir_all(&dir).expect("clean up");
+        assert_eq!(stale.len(), 2, "{stale:?}");
+        assert!(stale[0].contains("di_ours.json differs"), "{}", stale[0]);
+        assert!(stale[1].contains("uni_dcbf.json"), "{}", stale[1]);
+    }
+
+    #[test]
     fn names_are_unique_and_exports_name_their_model() {
         for (k, (name, model)) in MODELS.iter().enumerate() {
             assert!(MODELS[..k].iter().all(|(n, _)| n != name), "{name} twice");

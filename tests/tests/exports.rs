@@ -447,8 +447,9 @@ ocp::ocp! {
     }
     integrator = rk4(dt, substeps = 2);
     stage_cost {
-        let e = (px - ref_x).powi(2) + (py - ref_y).powi(-2);
-        e + k[0] * v.exp() + k[1] * (w * w + 1.0).ln() + (v * v + 1.0).powf(k[0]) + th.atan2(px + 3.0)
+        let e = (px - ref_x).powi(2) + (py - ref_y - 4.0).powi(-2);
+        let f = k[1] * (w * w + 1.0).ln() + (v * v + 1.0).powf(k[0]);
+        e + k[0] * v.exp() + f + th.atan2(px + 3.0)
     }
     terminal_cost { -(py * PI).sin() + (px * px + 1.0).sqrt() / k[1] }
     bounds { v: -1.0..=1.0, w: -r..=r, px: ..=10.0, th: -(k[0] / 4.0).. }

@@ -205,9 +205,19 @@ struct Seen {
     x0: Vec<f64>,
     p: Vec<f64>,
     obstacles: Vec<Vec<f64>>,
-    start: Option<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// The warm start, `None` when cold.
+    start: Option<Start>,
     status: SolveStatus,
     u0: Vec<f64>,
+}
+
+/// A warm start as the bench records it: primal point, multipliers, bound multipliers per
+/// variable.
+struct Start {
+    z: Vec<f64>,
+    lam: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
 }
 
 struct Recorder {
@@ -218,13 +228,11 @@ impl SolveHook<DiOurs> for Recorder {
     fn before_solve(&mut self, s: &OcpSolver<DiOurs>) {
         let lay = s.layout();
         let nlp = s.nlp();
-        let start = s.is_warm().then(|| {
-            (
-                s.primal().to_vec(),
-                s.multipliers().to_vec(),
-                s.lower_bound_multipliers().to_vec(),
-                s.upper_bound_multipliers().to_vec(),
-            )
+        let start = s.is_warm().then(|| Start {
+            z: s.primal().to_vec(),
+            lam: s.multipliers().to_vec(),
+            lower: s.lower_bound_multipliers().to_vec(),
+            upper: s.upper_bound_multipliers().to_vec(),
         });
         let obstacles = (0..=lay.horizon)
             .flat_map(|k| (0..lay.obstacles).map(move |i| (k, i)))
@@ -292,9 +300,9 @@ fn the_solve_hook_sees_every_solve_and_each_one_replays() {
         }
         match &seen.start {
             None => s.reset_warm_start(),
-            Some((z, lam, lower, upper)) => {
-                s.set_warm_start(z, Some(lam)).unwrap();
-                s.set_bound_multipliers(lower, upper).unwrap();
+            Some(w) => {
+                s.set_warm_start(&w.z, Some(&w.lam)).unwrap();
+                s.set_bound_multipliers(&w.lower, &w.upper).unwrap();
             }
         }
         let r = s.solve();

@@ -366,6 +366,14 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
         fmt_ms(e.solve_ms_max())
     );
     println!("min clearance {:.4} m", e.min_dist);
+    let stats = e.stats();
+    println!("path length {:.4} m", e.motion.path_length);
+    println!("discomfort {:.4}", stats.discomfort());
+    match e.motion.mean_squared_jerk() {
+        Some(j) => println!("jerk {j:.4} m^2/s^6"),
+        None => println!("jerk - (fewer than 2 steps)"),
+    }
+    println!("braking {:.2} s", e.motion.brake_time);
     Ok(())
 }
 

@@ -1,7 +1,8 @@
 //! Running one episode: a controller drives the robot until the environment ends it.
 
 use crate::env::{Env, Outcome};
-use problems::controller::{BrakeReason, Controller};
+use crate::metrics::{Motion, MotionMeter};
+use problems::controller::{Action, BrakeReason, Controller};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -117,8 +118,11 @@ pub struct EpisodeResult {
     pub inexact_penalty_steps: usize,
     /// Solve times of the steps that reported one (ms).
     pub solve_ms: Vec<f64>,
-    /// Smallest robot-human clearance seen (m; negative on collision).
+    /// Smallest robot-human clearance seen (m; negative on collision): the minimum
+    /// separation, surface to surface, over every step's relative-motion segment.
     pub min_dist: f64,
+    /// Path length, jerk and braking time ([`MotionMeter`]).
+    pub motion: Motion,
     /// States from the start to the end, one per step plus the initial one, when recorded.
     pub trajectory: Vec<Snapshot>,
 }
@@ -138,6 +142,7 @@ impl EpisodeResult {
             solve_steps: self.solve_ms.len(),
             solve_ms_max: self.solve_ms.iter().copied().fold(0.0, f64::max),
             min_dist: self.min_dist,
+            motion: self.motion,
         }
     }
 
@@ -179,6 +184,8 @@ pub struct EpisodeStats {
     pub solve_ms_max: f64,
     /// Smallest robot-human clearance seen (m).
     pub min_dist: f64,
+    /// Path length, jerk and braking time.
+    pub motion: Motion,
 }
 
 impl EpisodeStats {
@@ -190,13 +197,25 @@ impl EpisodeStats {
             self.solve_ms_sum / self.solve_steps as f64
         }
     }
+
+    /// The share of the episode's steps flagged as dangerous (CrowdNav's discomfort: the
+    /// clearance of a step that did not end the episode was below the discomfort distance),
+    /// 0 for an episode without steps.
+    pub fn discomfort(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.danger_steps as f64 / self.steps as f64
+        }
+    }
 }
 
 /// Runs `controller` in `env` until the episode ends; calls `reset()` first. Records the
 /// trajectory when `record` is set. After every step it asks the controller about the
 /// decision it just made: on a solver failure for the violated constraint
 /// ([`Controller::failure`], kept in [`EpisodeResult::failed_steps`]), otherwise whether the
-/// penalty of its plan was exact ([`Controller::penalty_exact`], counted).
+/// penalty of its plan was exact ([`Controller::penalty_exact`], counted). The robot's motion
+/// is measured after every step ([`MotionMeter`]).
 pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool) -> EpisodeResult {
     controller.reset();
     let mut result = EpisodeResult {
@@ -210,8 +229,11 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool)
         inexact_penalty_steps: 0,
         solve_ms: Vec::new(),
         min_dist: f64::INFINITY,
+        motion: Motion::default(),
         trajectory: Vec::new(),
     };
+    let dt = env.config().time_step;
+    let mut meter = MotionMeter::new(env.robot.state.position, env.robot.state.velocity, dt);
     if record {
         result.trajectory.push(Snapshot::of(env));
     }
@@ -236,6 +258,8 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool)
         }
         let info = env.step(&decision.action);
         result.min_dist = result.min_dist.min(info.min_clearance);
+        let braked = matches!(decision.action, Action::Brake);
+        meter.step(env.robot.state.position, env.robot.state.velocity, braked);
         if record {
             let mut snap = Snapshot::of(env);
             snap.solver_failed = decision.solver_failed;
@@ -255,6 +279,7 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, record: bool)
             result.outcome = outcome;
             result.global_time = env.global_time;
             result.steps = env.steps;
+            result.motion = meter.motion();
             return result;
         }
     }

@@ -17,14 +17,30 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// The table as the paper prints it (Controller, gamma, S, C, T, FS, ST) plus a timeout column
-/// (TO) and the share of applied plans whose exact penalty was not exact (inexact, `-` for
-/// rows in which no step reported it).
+/// (TO), the share of applied plans whose exact penalty was not exact (inexact, `-` for
+/// rows in which no step reported it) and the extended metrics of [`Summary`]: discomfort
+/// (disc, its `danger_frequency`), mean path length of the successes (path, m), mean smallest
+/// clearance (minsep, m), mean squared jerk (jerk, m^2/s^6) and mean braking time (brake, s),
+/// `-` where a mean has no episode.
 pub fn format_table(results: &[RowResult]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<10} {:>5} {:>6} {:>6} {:>6} {:>7} {:>7} {:>6} {:>7}",
-        "Controller", "gamma", "S", "C", "T", "FS", "ST", "TO", "inexact"
+        "{:<10} {:>5} {:>6} {:>6} {:>6} {:>7} {:>7} {:>6} {:>7} {:>6} {:>6} {:>7} {:>8} {:>6}",
+        "Controller",
+        "gamma",
+        "S",
+        "C",
+        "T",
+        "FS",
+        "ST",
+        "TO",
+        "inexact",
+        "disc",
+        "path",
+        "minsep",
+        "jerk",
+        "brake"
     );
     for r in results {
         let m = Summary::of_stats(r.episodes.iter().map(|(_, e)| *e));
@@ -32,7 +48,8 @@ pub fn format_table(results: &[RowResult]) -> String {
         let fs = has_solver.then_some(m.failures_per_episode);
         let _ = writeln!(
             s,
-            "{:<10} {:>5} {:>6.3} {:>6.3} {:>6} {:>7} {:>7} {:>6.3} {:>7}",
+            "{:<10} {:>5} {:>6.3} {:>6.3} {:>6} {:>7} {:>7} {:>6.3} {:>7} {:>6.3} {:>6} {:>7} {:>8} \
+             {:>6.2}",
             r.row.controller.name(),
             gamma_text(r.row.gamma),
             m.success_rate(),
@@ -42,6 +59,11 @@ pub fn format_table(results: &[RowResult]) -> String {
             opt(m.solve_ms_mean, 2),
             m.timeout_rate(),
             opt(m.inexact_penalty_share, 3),
+            m.danger_frequency,
+            opt(m.path_length, 2),
+            opt(m.mean_min_dist.filter(|v| v.is_finite()), 3),
+            opt(m.jerk.filter(|v| v.is_finite()), 2),
+            m.brake_time,
         );
     }
     s
@@ -85,13 +107,15 @@ fn csv_num(v: Option<f64>) -> String {
     }
 }
 
-/// `summary.csv`: one line per row. The last column, `inexact_penalty`, is the share of the
-/// row's applied plans whose exact penalty was not exact ([`Summary::inexact_penalty_share`]),
-/// `-` where no step reported it.
+/// `summary.csv`: one line per row. The column `inexact_penalty` is the share of the row's
+/// applied plans whose exact penalty was not exact ([`Summary::inexact_penalty_share`]), `-`
+/// where no step reported it; the last four are the extended metrics of [`Summary`]:
+/// `path_length` (mean over the successes), `mean_min_dist`, `jerk` and `brake_time`, empty
+/// where a mean has no episode. `danger_frequency` is CrowdNav's discomfort.
 pub fn summary_csv(results: &[RowResult]) -> String {
     let mut s = String::from(
         "controller,gamma,cases,success,collision,timeout,nav_time,danger_frequency,fs,st_ms,\
-         min_dist,inexact_penalty\n",
+         min_dist,inexact_penalty,path_length,mean_min_dist,jerk,brake_time\n",
     );
     for r in results {
         let m = Summary::of_stats(r.episodes.iter().map(|(_, e)| *e));
@@ -100,7 +124,7 @@ pub fn summary_csv(results: &[RowResult]) -> String {
             .map_or_else(|| "-".to_string(), |v| format!("{v}"));
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.row.controller.name(),
             csv_num(r.row.gamma),
             m.cases,
@@ -113,6 +137,10 @@ pub fn summary_csv(results: &[RowResult]) -> String {
             csv_num(m.solve_ms_mean),
             csv_num(Some(m.min_dist)),
             inexact,
+            csv_num(m.path_length),
+            csv_num(m.mean_min_dist),
+            csv_num(m.jerk),
+            csv_num(Some(m.brake_time)),
         );
     }
     s
@@ -157,6 +185,7 @@ mod tests {
             inexact_penalty_steps: 0,
             solve_ms: solve,
             min_dist: 0.1,
+            motion: crate::metrics::Motion::default(),
             trajectory: vec![],
         }
         .stats()
@@ -179,7 +208,10 @@ mod tests {
         let cols: Vec<&str> = line.split_whitespace().collect();
         assert_eq!(
             cols,
-            ["ORCA", "-", "0.500", "0.000", "10.00", "-", "-", "0.500", "-"]
+            [
+                "ORCA", "-", "0.500", "0.000", "10.00", "-", "-", "0.500", "-", "0.100", "0.00",
+                "0.100", "-", "0.00"
+            ]
         );
         let jsonl = cases_jsonl(std::slice::from_ref(&orca), 25.0);
         let second: serde_json::Value =
@@ -189,13 +221,14 @@ mod tests {
         let csv = summary_csv(&[orca]);
         let line = csv.lines().nth(1).expect("row");
         assert!(line.starts_with("ORCA,,2,0.5,0,0.5,10,"), "{line}");
-        assert!(line.ends_with(",0.1,-"), "{line}");
+        // min_dist, inexact_penalty, path_length, mean_min_dist, jerk (none), brake_time.
+        assert!(line.ends_with(",0.1,-,0,0.1,,0"), "{line}");
         assert!(csv.starts_with("controller,gamma,cases,"), "{csv}");
         assert!(csv
             .lines()
             .next()
             .expect("header")
-            .ends_with(",min_dist,inexact_penalty"));
+            .ends_with(",min_dist,inexact_penalty,path_length,mean_min_dist,jerk,brake_time"));
     }
 
     #[test]
@@ -221,12 +254,10 @@ mod tests {
             .expect("row")
             .split_whitespace()
             .collect();
-        assert_eq!(cols.last(), Some(&"0.125"), "{text}");
+        assert_eq!(cols.get(8), Some(&"0.125"), "{text}");
         let csv = summary_csv(std::slice::from_ref(&ours));
-        assert!(
-            csv.lines().nth(1).expect("row").ends_with(",0.125"),
-            "{csv}"
-        );
+        let row: Vec<&str> = csv.lines().nth(1).expect("row").split(',').collect();
+        assert_eq!(row.get(11), Some(&"0.125"), "{csv}");
         let jsonl = cases_jsonl(&[ours], 25.0);
         let first: serde_json::Value =
             serde_json::from_str(jsonl.lines().next().expect("line")).expect("json");

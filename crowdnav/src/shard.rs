@@ -10,6 +10,7 @@
 //! written.
 
 use crate::episode::{EpisodeOutcome, EpisodeStats};
+use crate::metrics::Motion;
 use crate::output;
 use crate::settings::{exact, TableSettings};
 use crate::table::{self, RowResult, WorkItem};
@@ -118,6 +119,14 @@ struct EpisodeLine {
     solve_ms_max: f64,
     #[serde(with = "exact")]
     min_dist: f64,
+    #[serde(with = "exact")]
+    path_length: f64,
+    #[serde(with = "exact")]
+    jerk_sq_sum: f64,
+    jerk_terms: usize,
+    brake_steps: usize,
+    #[serde(with = "exact")]
+    brake_time: f64,
 }
 
 impl EpisodeLine {
@@ -136,6 +145,11 @@ impl EpisodeLine {
             solve_steps: e.solve_steps,
             solve_ms_max: e.solve_ms_max,
             min_dist: e.min_dist,
+            path_length: e.motion.path_length,
+            jerk_sq_sum: e.motion.jerk_sq_sum,
+            jerk_terms: e.motion.jerk_terms,
+            brake_steps: e.motion.brake_steps,
+            brake_time: e.motion.brake_time,
         }
     }
 
@@ -152,6 +166,13 @@ impl EpisodeLine {
             solve_steps: self.solve_steps,
             solve_ms_max: self.solve_ms_max,
             min_dist: self.min_dist,
+            motion: Motion {
+                path_length: self.path_length,
+                jerk_sq_sum: self.jerk_sq_sum,
+                jerk_terms: self.jerk_terms,
+                brake_steps: self.brake_steps,
+                brake_time: self.brake_time,
+            },
         };
         ((self.row, self.case), stats)
     }
@@ -457,6 +478,17 @@ mod tests {
             solve_steps: if r == 0 { 0 } else { 40 },
             solve_ms_max: x / 3.0,
             min_dist: if c == 5 { f64::INFINITY } else { x.ln() - 1.3 },
+            motion: Motion {
+                path_length: x * 1.7,
+                jerk_sq_sum: if c == 2 {
+                    0.0
+                } else {
+                    (1..=30).map(|k| x * x / k as f64).sum()
+                },
+                jerk_terms: if c == 2 { 0 } else { 39 + c as usize },
+                brake_steps: r + c as usize % 2,
+                brake_time: (r + c as usize % 2) as f64 * 0.2,
+            },
         }
     }
 

@@ -115,8 +115,19 @@ pub struct CaseRecord {
     pub solve_ms_mean: f64,
     /// Largest solve time (ms).
     pub solve_ms_max: f64,
-    /// Smallest robot-human clearance (m).
+    /// Smallest robot-human clearance (m): the minimum separation, surface to surface.
     pub min_dist: f64,
+    /// Length of the robot's path (m).
+    pub path_length: f64,
+    /// Share of the steps flagged as dangerous (CrowdNav's discomfort,
+    /// [`EpisodeStats::discomfort`]).
+    pub discomfort: f64,
+    /// Mean squared jerk (m^2/s^6, [`Motion`](crate::metrics::Motion)), `null` for an
+    /// episode of fewer than 2 steps.
+    pub jerk: Option<f64>,
+    /// Time spent braking (s): the steps whose executed action was a brake times the time
+    /// step.
+    pub brake_time: f64,
 }
 
 impl CaseRecord {
@@ -139,6 +150,10 @@ impl CaseRecord {
             solve_ms_mean: result.solve_ms_mean(),
             solve_ms_max: result.solve_ms_max,
             min_dist: result.min_dist,
+            path_length: result.motion.path_length,
+            discomfort: result.discomfort(),
+            jerk: result.motion.mean_squared_jerk(),
+            brake_time: result.motion.brake_time,
         }
     }
 }

@@ -330,17 +330,27 @@ fn the_summary_gives_the_share_of_inexact_penalties() {
         .expect("header")
         .split_whitespace()
         .collect();
-    assert_eq!(header.last(), Some(&"inexact"), "{printed}");
+    assert_eq!(header.get(8), Some(&"inexact"), "{printed}");
+    assert_eq!(
+        header[9..],
+        ["disc", "path", "minsep", "jerk", "brake"],
+        "{printed}"
+    );
     let summary = std::fs::read_to_string(dir.join("summary.csv")).expect("summary.csv");
     let mut lines = summary.lines();
     let names: Vec<&str> = lines.next().expect("header").split(',').collect();
     let column = names.iter().position(|n| *n == "inexact_penalty");
-    assert_eq!(column, Some(names.len() - 1), "{summary}");
+    assert_eq!(column, Some(11), "{summary}");
+    assert_eq!(
+        names[12..],
+        ["path_length", "mean_min_dist", "jerk", "brake_time"],
+        "{summary}"
+    );
     let share: Vec<(String, String)> = lines
         .map(|l| {
             let cols: Vec<&str> = l.split(',').collect();
             assert_eq!(cols.len(), names.len(), "{l}");
-            (cols[0].to_string(), cols[names.len() - 1].to_string())
+            (cols[0].to_string(), cols[11].to_string())
         })
         .collect();
     assert_eq!(share.len(), 3, "{summary}");
@@ -363,6 +373,14 @@ fn the_summary_gives_the_share_of_inexact_penalties() {
         } else {
             assert_eq!(penalty, 0, "{line}");
         }
+        // Every brake is a solver failure here, and each lasts one step of 0.2 s.
+        let brake_time = v["brake_time"].as_f64().expect("brake_time");
+        assert_eq!(brake_time, failures as f64 * 0.2, "{line}");
+        let danger = v["danger_steps"].as_u64().expect("danger_steps");
+        let discomfort = v["discomfort"].as_f64().expect("discomfort");
+        assert_eq!(discomfort, danger as f64 / steps as f64, "{line}");
+        assert!(v["path_length"].as_f64().expect("path_length") > 0.0, "{line}");
+        assert!(v["jerk"].as_f64().expect("jerk") >= 0.0, "{line}");
     }
 }
 

@@ -179,7 +179,8 @@ impl Summary {
         let (mut success_time, mut steps, mut danger, mut failures) = (0.0, 0usize, 0usize, 0usize);
         let (mut solve_sum, mut solve_n) = (0.0, 0usize);
         let (mut penalty, mut inexact) = (0usize, 0usize);
-        let (mut path, mut min_dist, mut jerk) = (Mean::default(), Mean::default(), Mean::default());
+        let (mut path, mut min_dist, mut jerk) =
+            (Mean::default(), Mean::default(), Mean::default());
         let mut brake = Mean::default();
         for e in episodes {
             s.cases += 1;
@@ -376,7 +377,11 @@ mod tests {
             stats(EpisodeOutcome::Success, 0.5, motion(8.0, (12.0, 3), 0)),
             stats(EpisodeOutcome::Success, 0.25, motion(9.0, (10.0, 5), 2)),
             stats(EpisodeOutcome::Collision, -0.25, motion(3.0, (0.0, 0), 1)),
-            stats(EpisodeOutcome::Timeout, f64::INFINITY, motion(20.0, (0.0, 1), 4)),
+            stats(
+                EpisodeOutcome::Timeout,
+                f64::INFINITY,
+                motion(20.0, (0.0, 1), 4),
+            ),
         ];
         let s = Summary::of_stats(eps);
         // Path length over the two successes: (8 + 9) / 2.

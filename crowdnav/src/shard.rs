@@ -579,6 +579,30 @@ mod tests {
     }
 
     #[test]
+    fn a_shard_without_the_motion_metrics_is_refused() {
+        let rows = [Row {
+            controller: ControllerKind::Orca,
+            gamma: None,
+        }];
+        let s = settings(&rows, 2);
+        let root = scratch("motion");
+        let dirs = write_shards(&root, &s, 1);
+        assert!(merge(&dirs).is_ok());
+        // A line as the previous version wrote it: everything up to the clearance.
+        let path = dirs[0].join(EPISODES_FILE);
+        let text = std::fs::read_to_string(&path).expect("read");
+        let old: String = text
+            .lines()
+            .map(|l| format!("{}}}\n", &l[..l.find(",\"path_length\"").expect("motion")]))
+            .collect();
+        std::fs::write(&path, old).expect("write");
+        let e = merge(&dirs).map(|_| ()).unwrap_err();
+        assert!(matches!(e, MergeError::Malformed(..)), "{e:?}");
+        assert!(e.to_string().contains("path_length"), "{e}");
+        std::fs::remove_dir_all(&root).expect("clean up");
+    }
+
+    #[test]
     fn a_huge_shard_count_is_reported_without_listing_every_shard() {
         let rows = [Row {
             controller: ControllerKind::Orca,

@@ -379,7 +379,10 @@ fn the_summary_gives_the_share_of_inexact_penalties() {
         let danger = v["danger_steps"].as_u64().expect("danger_steps");
         let discomfort = v["discomfort"].as_f64().expect("discomfort");
         assert_eq!(discomfort, danger as f64 / steps as f64, "{line}");
-        assert!(v["path_length"].as_f64().expect("path_length") > 0.0, "{line}");
+        assert!(
+            v["path_length"].as_f64().expect("path_length") > 0.0,
+            "{line}"
+        );
         assert!(v["jerk"].as_f64().expect("jerk") >= 0.0, "{line}");
     }
 }

@@ -24,7 +24,11 @@ impl Controller for Script {
         self.next = 0;
     }
     fn act(&mut self, _obs: &Observation<'_>) -> Decision {
-        let action = self.actions.get(self.next).copied().unwrap_or(Action::Brake);
+        let action = self
+            .actions
+            .get(self.next)
+            .copied()
+            .unwrap_or(Action::Brake);
         self.next += 1;
         let braked = action == Action::Brake;
         Decision {
@@ -86,7 +90,10 @@ fn a_hand_computed_episode() {
     assert_eq!(e.outcome, EpisodeOutcome::Success);
     assert_eq!((e.steps, e.danger_steps, e.failures), (5, 2, 1));
     // The human stood still: every recorded human position is its start.
-    assert!(e.trajectory.iter().all(|s| s.humans[0] == [0.625, -2.0, 0.0, 0.0]));
+    assert!(e
+        .trajectory
+        .iter()
+        .all(|s| s.humans[0] == [0.625, -2.0, 0.0, 0.0]));
     assert_eq!(e.min_dist, 0.125);
     assert_eq!(e.motion.path_length, 4.0);
     assert_eq!((e.motion.jerk_sq_sum, e.motion.jerk_terms), (576.0, 4));
@@ -109,7 +116,14 @@ fn a_hand_computed_episode() {
     // The new fields come after every field of earlier versions, in this order.
     let line = serde_json::to_string(&record).expect("json");
     let at = |name: &str| line.find(&format!("\"{name}\":")).expect(name);
-    let order = ["min_dist", "path_length", "discomfort", "jerk", "brake_time"].map(at);
+    let order = [
+        "min_dist",
+        "path_length",
+        "discomfort",
+        "jerk",
+        "brake_time",
+    ]
+    .map(at);
     assert!(order.windows(2).all(|w| w[0] < w[1]), "{line}");
     assert!(line.ends_with("\"brake_time\":0.5}"), "{line}");
 }
@@ -134,7 +148,11 @@ fn one_step_has_no_jerk() {
         actions: vec![Action::Velocity([0.0, 1.0])],
         next: 0,
     };
-    let e = run_episode(&mut Env::from_scenario(config, &scenario), &mut script, false);
+    let e = run_episode(
+        &mut Env::from_scenario(config, &scenario),
+        &mut script,
+        false,
+    );
     assert_eq!((e.outcome, e.steps), (EpisodeOutcome::Success, 1));
     assert_eq!(e.motion.path_length, 0.5);
     assert_eq!(e.motion.mean_squared_jerk(), None);

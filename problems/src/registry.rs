@@ -82,6 +82,8 @@ pub enum RegistryError {
     FromObservation(String),
     /// The controller could not be set up.
     Setup(String),
+    /// The `slots` override is not one of the compiled obstacle slot counts ([`Slots`]).
+    BadSlots(f64),
 }
 
 impl fmt::Display for RegistryError {
@@ -112,6 +114,11 @@ impl fmt::Display for RegistryError {
                 }
             ),
             RegistryError::Setup(e) => write!(f, "{e}"),
+            RegistryError::BadSlots(v) => write!(
+                f,
+                "cannot set `slots` = {v}: the specs are compiled with {} obstacle slots",
+                Slots::ALL.map(|s| s.count().to_string()).join(", ")
+            ),
         }
     }
 }
@@ -262,6 +269,48 @@ pub fn check_gamma(gamma: f64) -> Result<f64, RegistryError> {
     }
 }
 
+/// The number of obstacle slots of a controller's model: the nearest that many humans are
+/// constrained. Every spec is compiled with each count (`DiOurs`, `DiOurs10`, `DiOurs20`, ...);
+/// the paper's tables use [`Slots::Five`], and the tuning override `slots` chooses another.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Slots {
+    /// 5 slots, the paper's (the specs without a suffix).
+    #[default]
+    Five,
+    /// 10 slots (the specs with the suffix `10`).
+    Ten,
+    /// 20 slots (the specs with the suffix `20`).
+    Twenty,
+}
+
+impl Slots {
+    /// Every slot count, smallest first.
+    pub const ALL: [Slots; 3] = [Slots::Five, Slots::Ten, Slots::Twenty];
+
+    /// The number of slots.
+    pub fn count(self) -> usize {
+        match self {
+            Slots::Five => 5,
+            Slots::Ten => 10,
+            Slots::Twenty => 20,
+        }
+    }
+
+    /// The slot count `value` (as a tuning override gives it), when it is one that is compiled.
+    pub fn of_value(value: f64) -> Option<Slots> {
+        Slots::ALL.into_iter().find(|s| s.count() as f64 == value)
+    }
+
+    /// The slot count the tuning `overrides` choose (`slots`, the last one given), 5 without
+    /// one; a value that is not a compiled count is [`RegistryError::BadSlots`].
+    pub fn of_overrides(overrides: &[(String, f64)]) -> Result<Slots, RegistryError> {
+        match overrides.iter().rev().find(|(n, _)| n == "slots") {
+            None => Ok(Slots::default()),
+            Some(&(_, v)) => Slots::of_value(v).ok_or(RegistryError::BadSlots(v)),
+        }
+    }
+}
+
 /// An operation on the compiled `ocp!` model of one controller, generic over the model's type;
 /// [`with_model`] runs it with the model of a robot and kind.
 pub trait ModelOp {
@@ -271,20 +320,45 @@ pub trait ModelOp {
     fn apply<M: OcpModel + Default + Send + 'static>(self, model: M) -> Self::Output;
 }
 
-/// Runs `op` on the model of controller `kind` for `robot`: the one place that maps a robot
-/// and kind to the model it is compiled from.
+/// Runs `op` on the model of controller `kind` for `robot` with the paper's 5 obstacle slots
+/// ([`with_model_slots`]).
 pub fn with_model<Op: ModelOp>(robot: Robot, kind: Kind, op: Op) -> Op::Output {
+    with_model_slots(robot, kind, Slots::default(), op)
+}
+
+/// Runs `op` on the model of controller `kind` for `robot` with `slots` obstacle slots: the
+/// one place that maps a robot, kind and slot count to the model it is compiled from.
+pub fn with_model_slots<Op: ModelOp>(robot: Robot, kind: Kind, slots: Slots, op: Op) -> Op::Output {
     use crate::double_integrator as di;
     use crate::unicycle as uni;
-    match (robot, kind) {
-        (Robot::DoubleIntegrator, Kind::MpcDc) => op.apply(di::DiMpcDc),
-        (Robot::DoubleIntegrator, Kind::MpcDcbf) => op.apply(di::DiMpcDcbf),
-        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => op.apply(di::DiScmpcCbf),
-        (Robot::DoubleIntegrator, Kind::Ours) => op.apply(di::DiOurs),
-        (Robot::Unicycle, Kind::MpcDc) => op.apply(uni::UniMpcDc),
-        (Robot::Unicycle, Kind::MpcDcbf) => op.apply(uni::UniMpcDcbf),
-        (Robot::Unicycle, Kind::ScmpcCbf) => op.apply(uni::UniScmpcCbf),
-        (Robot::Unicycle, Kind::Ours) => op.apply(uni::UniOurs),
+    use Kind::{MpcDc, MpcDcbf, Ours, ScmpcCbf};
+    use Robot::{DoubleIntegrator as Di, Unicycle as Uni};
+    use Slots::{Five, Ten, Twenty};
+    match (robot, kind, slots) {
+        (Di, MpcDc, Five) => op.apply(di::DiMpcDc),
+        (Di, MpcDc, Ten) => op.apply(di::DiMpcDc10),
+        (Di, MpcDc, Twenty) => op.apply(di::DiMpcDc20),
+        (Di, MpcDcbf, Five) => op.apply(di::DiMpcDcbf),
+        (Di, MpcDcbf, Ten) => op.apply(di::DiMpcDcbf10),
+        (Di, MpcDcbf, Twenty) => op.apply(di::DiMpcDcbf20),
+        (Di, ScmpcCbf, Five) => op.apply(di::DiScmpcCbf),
+        (Di, ScmpcCbf, Ten) => op.apply(di::DiScmpcCbf10),
+        (Di, ScmpcCbf, Twenty) => op.apply(di::DiScmpcCbf20),
+        (Di, Ours, Five) => op.apply(di::DiOurs),
+        (Di, Ours, Ten) => op.apply(di::DiOurs10),
+        (Di, Ours, Twenty) => op.apply(di::DiOurs20),
+        (Uni, MpcDc, Five) => op.apply(uni::UniMpcDc),
+        (Uni, MpcDc, Ten) => op.apply(uni::UniMpcDc10),
+        (Uni, MpcDc, Twenty) => op.apply(uni::UniMpcDc20),
+        (Uni, MpcDcbf, Five) => op.apply(uni::UniMpcDcbf),
+        (Uni, MpcDcbf, Ten) => op.apply(uni::UniMpcDcbf10),
+        (Uni, MpcDcbf, Twenty) => op.apply(uni::UniMpcDcbf20),
+        (Uni, ScmpcCbf, Five) => op.apply(uni::UniScmpcCbf),
+        (Uni, ScmpcCbf, Ten) => op.apply(uni::UniScmpcCbf10),
+        (Uni, ScmpcCbf, Twenty) => op.apply(uni::UniScmpcCbf20),
+        (Uni, Ours, Five) => op.apply(uni::UniOurs),
+        (Uni, Ours, Ten) => op.apply(uni::UniOurs10),
+        (Uni, Ours, Twenty) => op.apply(uni::UniOurs20),
     }
 }
 
@@ -370,7 +444,8 @@ pub fn build(
 /// another kind does not apply and is skipped, so one list serves a whole table. Every value
 /// must lie in its parameter's [`ParamRange`] (`eta` at least the `gamma` in force after the
 /// overrides), the skipped ones included. `gx`, `gy` and `dt` are written from each
-/// observation and cannot be overridden. `spread` must be finite and `>= 0`.
+/// observation and cannot be overridden. `spread` must be finite and `>= 0`. `slots` is not
+/// part of the tuning and is skipped ([`Slots::of_overrides`] reads it).
 pub fn apply_overrides(
     mut t: Vec<ParamValue>,
     overrides: &[(String, f64)],
@@ -378,6 +453,10 @@ pub fn apply_overrides(
     let safety_names = ["margin", "gamma", "alpha", "eta"];
     let mut spread = PREDICTION_SPREAD;
     for (name, value) in overrides {
+        if name == "slots" {
+            // The model's slot count: chosen by `build_tuned` ([`Slots::of_overrides`]).
+            continue;
+        }
         if name == "spread" {
             if !(value.is_finite() && *value >= 0.0) {
                 return Err(RegistryError::BadSpread(*value));
@@ -422,7 +501,8 @@ pub fn apply_overrides(
 }
 
 /// Like [`build`], with some parameters of the tuning replaced (`("a_max", 2.0)`, ...), as
-/// [`apply_overrides`] replaces them. `settings` are the solver's ([`settings`], or
+/// [`apply_overrides`] replaces them, and the model with the obstacle slots that `slots`
+/// chooses ([`Slots::of_overrides`], 5 without it). `settings` are the solver's ([`settings`], or
 /// [`settings_for`] one real-time iteration per step, possibly with other changes such as a
 /// multistart).
 pub fn build_tuned(
@@ -433,6 +513,7 @@ pub fn build_tuned(
     settings: SqpSettings,
 ) -> Result<Box<dyn Controller>, RegistryError> {
     let (t, spread) = apply_overrides(tuning(robot, kind, gamma)?, overrides)?;
+    let slots = Slots::of_overrides(overrides)?;
     let map = match robot {
         Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
         Robot::Unicycle => RobotMap::Unicycle,
@@ -444,7 +525,7 @@ pub fn build_tuned(
         tuning: &t,
         spread,
     };
-    with_model(robot, kind, setup)
+    with_model_slots(robot, kind, slots, setup)
 }
 
 /// Everything a controller is built from, but its model.
@@ -621,6 +702,66 @@ mod tests {
         }
         let text = RegistryError::FromObservation("dt".into()).to_string();
         assert!(text.contains("time step"), "{text}");
+    }
+
+    #[test]
+    fn every_slot_count_has_its_model() {
+        struct Count;
+        impl ModelOp for Count {
+            type Output = (&'static str, usize);
+            fn apply<M: OcpModel + Default + Send + 'static>(self, m: M) -> Self::Output {
+                (m.layout().name, m.layout().obstacles)
+            }
+        }
+        for robot in [Robot::DoubleIntegrator, Robot::Unicycle] {
+            for kind in Kind::ALL {
+                let (five, n) = with_model(robot, kind, Count);
+                assert_eq!(n, 5);
+                for slots in Slots::ALL {
+                    let (name, n) = with_model_slots(robot, kind, slots, Count);
+                    assert_eq!(n, slots.count(), "{name}");
+                    let suffix = if slots == Slots::Five {
+                        String::new()
+                    } else {
+                        slots.count().to_string()
+                    };
+                    assert_eq!(name, format!("{five}{suffix}"));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_slot_count_is_an_override_of_the_compiled_counts() {
+        let over = |v: f64| [("slots".to_string(), v)];
+        assert_eq!(Slots::of_overrides(&[]), Ok(Slots::Five));
+        assert_eq!(Slots::of_overrides(&over(10.0)), Ok(Slots::Ten));
+        assert_eq!(Slots::of_overrides(&over(20.0)), Ok(Slots::Twenty));
+        for bad in [0.0, 4.0, 7.5, 15.0, -5.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(
+                Slots::of_overrides(&over(bad)).map_err(|e| e.to_string().contains("5, 10, 20")),
+                Err(true),
+                "{bad}"
+            );
+            let built = build_tuned(
+                Robot::Unicycle,
+                Kind::Ours,
+                Some(0.1),
+                &over(bad),
+                settings(),
+            );
+            assert!(matches!(built, Err(RegistryError::BadSlots(_))), "{bad}");
+        }
+        for v in [5.0, 10.0, 20.0] {
+            let built = build_tuned(
+                Robot::DoubleIntegrator,
+                Kind::MpcDc,
+                None,
+                &over(v),
+                settings(),
+            );
+            assert!(built.is_ok(), "{v}");
+        }
     }
 
     #[test]

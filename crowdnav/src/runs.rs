@@ -18,6 +18,7 @@ pub fn run_error(e: RunError) -> CliError {
         | RunError::Controller(ControllerError::Registry(RegistryError::GammaNotUsed(_)))
         | RunError::Controller(ControllerError::Registry(RegistryError::BadOverride(..)))
         | RunError::Controller(ControllerError::Registry(RegistryError::BadSpread(_)))
+        | RunError::Controller(ControllerError::Registry(RegistryError::BadSlots(_)))
         | RunError::Controller(ControllerError::Registry(RegistryError::OutOfRange { .. }))
         | RunError::Controller(ControllerError::Registry(RegistryError::FromObservation(_)))
         | RunError::Env(_) => CliError::input(e.to_string()),
@@ -92,6 +93,9 @@ mod tests {
         assert_eq!(c.code, 1);
         assert!(c.message.contains("not available"));
         let bad = run_error(RunError::Controller(ControllerError::BadGamma(2.0)));
+        assert_eq!(bad.code, 2);
+        let slots = RegistryError::BadSlots(7.0);
+        let bad = run_error(RunError::Controller(ControllerError::Registry(slots)));
         assert_eq!(bad.code, 2);
     }
 }

@@ -730,6 +730,19 @@ fn a_gamma_set_by_name_labels_the_output() {
 }
 
 #[test]
+fn the_slot_count_is_chosen_with_set_slots() {
+    for bad in ["slots=7", "slots=0", "slots=10.5"] {
+        assert_one_line_error(&ours_case_0(&["--set", bad]), "`slots`");
+        assert_bad_input(&ours_case_0(&["--set", bad]), "5, 10, 20");
+    }
+    // Ten humans, each in a slot of its own.
+    let out = crowdnav_ok(&ours_case_0(&["--humans", "10", "--set", "slots=10"]));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("slots=10"), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("outcome ")), "{text}");
+}
+
+#[test]
 fn physical_parameters_out_of_range_are_refused() {
     for (set, name, range) in [
         ("a_max=-1", "`a_max`", "> 0"),

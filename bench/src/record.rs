@@ -36,20 +36,6 @@ pub struct Instance {
     pub closed_loop_time: f64,
 }
 
-/// The short name of a paper spec, as `codegen/` names its CasADi twin.
-pub fn spec_name(robot: Robot, kind: Kind) -> &'static str {
-    match (robot, kind) {
-        (Robot::DoubleIntegrator, Kind::MpcDc) => "di_dc",
-        (Robot::DoubleIntegrator, Kind::MpcDcbf) => "di_dcbf",
-        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => "di_scmpc",
-        (Robot::DoubleIntegrator, Kind::Ours) => "di_ours",
-        (Robot::Unicycle, Kind::MpcDc) => "uni_dc",
-        (Robot::Unicycle, Kind::MpcDcbf) => "uni_dcbf",
-        (Robot::Unicycle, Kind::ScmpcCbf) => "uni_scmpc",
-        (Robot::Unicycle, Kind::Ours) => "uni_ours",
-    }
-}
-
 /// Where the episode loop is: written by [`closed_loop`], read by the [`Recorder`].
 #[derive(Default)]
 struct Log {
@@ -105,7 +91,7 @@ impl<M: OcpModel + Send> SolveHook<M> for Recorder<M> {
         project(&self.nlp, &mut z);
         let log = self.log.lock().unwrap_or_else(PoisonError::into_inner);
         self.open = Some(Instance {
-            spec: spec_name(self.robot, self.kind),
+            spec: registry::spec_name(self.robot, self.kind),
             robot: self.robot,
             kind: self.kind,
             case: log.case,

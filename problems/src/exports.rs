@@ -86,6 +86,32 @@ pub fn stale(dir: &Path) -> Vec<String> {
 mod tests {
     use super::*;
 
+    /// The registry's models under their export names: `registry::spec_name` and [`MODELS`]
+    /// name each paper spec alike.
+    #[test]
+    fn the_registry_names_each_paper_spec_as_its_export() {
+        use crate::registry::{self, Kind, ModelOp, Robot};
+        struct Json;
+        impl ModelOp for Json {
+            type Output = Option<&'static str>;
+            fn apply<M: OcpModel + Default + Send + 'static>(self, m: M) -> Self::Output {
+                m.spec_json()
+            }
+        }
+        for robot in [Robot::DoubleIntegrator, Robot::Unicycle] {
+            for kind in Kind::ALL {
+                let name = registry::spec_name(robot, kind);
+                let model = MODELS.iter().find(|(n, _)| *n == name).map(|m| m.1);
+                let model = model.unwrap_or_else(|| panic!("no export named {name}"));
+                assert_eq!(
+                    registry::with_model(robot, kind, Json),
+                    model.spec_json(),
+                    "{name}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn committed_exports_are_current() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../codegen/exports");

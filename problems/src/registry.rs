@@ -269,6 +269,21 @@ pub fn check_gamma(gamma: f64) -> Result<f64, RegistryError> {
     }
 }
 
+/// The short name of the spec of controller `kind` for `robot`, as `codegen/` names its CasADi
+/// twin and [`crate::exports::MODELS`] its export (`di_ours`, `uni_dc`, ...).
+pub fn spec_name(robot: Robot, kind: Kind) -> &'static str {
+    match (robot, kind) {
+        (Robot::DoubleIntegrator, Kind::MpcDc) => "di_dc",
+        (Robot::DoubleIntegrator, Kind::MpcDcbf) => "di_dcbf",
+        (Robot::DoubleIntegrator, Kind::ScmpcCbf) => "di_scmpc",
+        (Robot::DoubleIntegrator, Kind::Ours) => "di_ours",
+        (Robot::Unicycle, Kind::MpcDc) => "uni_dc",
+        (Robot::Unicycle, Kind::MpcDcbf) => "uni_dcbf",
+        (Robot::Unicycle, Kind::ScmpcCbf) => "uni_scmpc",
+        (Robot::Unicycle, Kind::Ours) => "uni_ours",
+    }
+}
+
 /// The number of obstacle slots of a controller's model: the nearest that many humans are
 /// constrained. Every spec is compiled with each count (`DiOurs`, `DiOurs10`, `DiOurs20`, ...);
 /// the paper's tables use [`Slots::Five`], and the tuning override `slots` chooses another.

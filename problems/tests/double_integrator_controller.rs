@@ -289,14 +289,18 @@ fn the_solve_hook_sees_every_solve_and_each_one_replays() {
     }
     let log = log.lock().unwrap();
     assert!(log.len() > 2, "{} solves in two steps", log.len());
-    assert!(log[0].start.is_none(), "the first solve of the episode starts cold");
+    assert!(
+        log[0].start.is_none(),
+        "the first solve of the episode starts cold"
+    );
     let mut s = OcpSolver::new(DiOurs, settings).expect("solver");
     let lay = s.layout();
     for (j, seen) in log.iter().enumerate() {
         s.set_initial_state(&seen.x0).unwrap();
         s.set_params(&seen.p).unwrap();
         for (n, o) in seen.obstacles.iter().enumerate() {
-            s.set_obstacle(n / lay.obstacles, n % lay.obstacles, o).unwrap();
+            s.set_obstacle(n / lay.obstacles, n % lay.obstacles, o)
+                .unwrap();
         }
         match &seen.start {
             None => s.reset_warm_start(),

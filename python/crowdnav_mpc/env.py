@@ -176,7 +176,8 @@ def _observation(robot: list[float], humans: list[list[float]]) -> dict[str, np.
 
 def run_episode(env: CrowdNavEnv, controller: Controller, case: int) -> dict[str, Any]:
     """Runs ``controller`` on ``case`` of ``env`` until the episode ends, as ``crowdnav run``
-    does (the controller is reset first), and returns what ``run`` prints: ``outcome``
+    does (the controller is reset first), and returns the figures ``run`` prints first:
+    ``outcome``
     (``success``, ``collision``, ``timeout``), ``time`` (s), ``steps``, ``danger_steps``,
     ``failures``, ``min_dist`` (m), ``solve_times`` (s, one per solve) and the
     ``trajectory`` (:meth:`CrowdNavEnv.trajectory`) with its ``solver_failed`` flags."""

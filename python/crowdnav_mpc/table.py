@@ -20,7 +20,8 @@ class Table:
     """One dict per row and case, rows in table order, cases ascending: the lines of
     ``cases.jsonl`` (``controller``, ``gamma``, ``case``, ``outcome``, ``time``, ``steps``,
     ``danger_steps``, ``failures``, ``penalty_steps``, ``inexact_penalty_steps``,
-    ``solve_ms_mean``, ``solve_ms_max``, ``min_dist``)."""
+    ``solve_ms_mean``, ``solve_ms_max``, ``min_dist``, ``path_length``, ``discomfort``,
+    ``jerk``, ``brake_time``; ``crowdnav/README.md`` defines each)."""
     summary: list[dict[str, str]]
     """One dict per row: the lines of ``summary.csv``, as text."""
     settings: dict[str, Any]

@@ -99,3 +99,12 @@ def test_a_non_finite_observation_brakes_without_a_crash():
     assert d.solver_failed and "not finite" in d.brake_reason
     d = ours.act([0.0, -4.0, 0.0, 0.0, 0.3, 0.0, 4.0, 1.0, 0.0], [], -0.2)
     assert d.solver_failed and d.action.kind == "brake"
+
+
+def test_more_obstacle_slots_see_more_humans():
+    env = cm.CrowdNavEnv(humans=8)
+    obs, _ = env.reset(case=0)
+    assert obs["humans"].shape == (8, 5)
+    wide = cm.Controller("Ours", overrides={"slots": 10})
+    d = wide.act(**obs, time_step=env.time_step)
+    assert d.status == "solved"

@@ -23,6 +23,7 @@ CONTROLLERS = [
     ({"name": "Ours", "overrides": {"spread": -1}}, ["--controller", "Ours", "--set", "spread=-1"]),
     ({"name": "Ours", "overrides": {"a_max": float("nan")}}, ["--controller", "Ours", "--set", "a_max=nan"]),
     ({"name": "Ours", "solver": "newton"}, ["--controller", "Ours", "--solver", "newton"]),
+    ({"name": "Ours", "overrides": {"slots": 7}}, ["--controller", "Ours", "--set", "slots=7"]),
     ({"name": "Ours", "budget_ms": 0}, ["--controller", "Ours", "--budget-ms", "0"]),
 ]
 

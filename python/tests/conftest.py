@@ -1,7 +1,9 @@
 """Shared fixtures: the ``crowdnav`` binary whose results the package must reproduce.
 
 The binary is ``$CROWDNAV_BIN`` when set (``.ci/run`` sets it), otherwise it is built with
-``cargo build --profile test-release -p crowdnav`` in the workspace.
+``cargo build --profile test-release -p crowdnav-python -p crowdnav --bin crowdnav`` in the
+workspace: with the package selected too, its dependencies resolve with the package's
+features, so the binary reuses what the package's build compiled.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ WORKSPACE = Path(__file__).resolve().parents[2]
 
 
 def _build_binary() -> Path:
-    cargo = ["cargo", "build", "--profile", "test-release", "-p", "crowdnav", "--bin", "crowdnav"]
+    cargo = ["cargo", "build", "--profile", "test-release", "-p", "crowdnav-python", "-p", "crowdnav"]
+    cargo += ["--bin", "crowdnav"]
     subprocess.run(cargo, cwd=WORKSPACE, check=True)
     meta = subprocess.run(
         ["cargo", "metadata", "--format-version", "1", "--no-deps"],

@@ -36,7 +36,7 @@ pub struct Instance {
     pub closed_loop_time: f64,
 }
 
-/// Where the episode loop is: written by [`closed_loop`], read by the [`Recorder`].
+/// Where the episode loop is: written by [`episode`], read by the [`Recorder`].
 #[derive(Default)]
 struct Log {
     case: u32,

@@ -68,21 +68,8 @@ fn var_read(v: Var) -> TokenStream {
 
 /// Straight-line code computing `targets` (an output slot expression and a node each).
 fn straight(g: &Graph, targets: &[(TokenStream, Id)]) -> TokenStream {
-    let mut need = vec![false; g.len()];
-    let mut stack: Vec<Id> = targets.iter().map(|t| t.1).collect();
-    while let Some(id) = stack.pop() {
-        if std::mem::replace(&mut need[id.0 as usize], true) {
-            continue;
-        }
-        match g.node(id) {
-            Node::Unary(_, a) | Node::Powi(a, _) => stack.push(a),
-            Node::Binary(_, a, b) => stack.extend([a, b]),
-            Node::Const(_) | Node::Var(_) => {}
-        }
-    }
     let mut body = TokenStream::new();
-    for (i, _) in need.iter().enumerate().filter(|(_, n)| **n) {
-        let id = Id(i as u32);
+    for id in g.reachable(targets.iter().map(|t| t.1)) {
         let t = atom(g, id);
         let rhs = match g.node(id) {
             Node::Const(_) => continue,

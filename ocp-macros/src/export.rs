@@ -9,7 +9,7 @@
 
 use crate::check::Model;
 use crate::checked::{BoundSpec, Field, SafetyKind, Scalar};
-use crate::ir::{Graph, Id, Node, Op1, Op2, Var};
+use crate::ir::{Id, Node, Op1, Op2, Var};
 
 /// The schema version written as `"version"`.
 const VERSION: usize = 1;
@@ -255,30 +255,10 @@ fn leaf(m: &Model, v: Var) -> J {
     ])
 }
 
-/// The nodes reachable from `outputs`, in arena (evaluation) order.
-fn reachable(g: &Graph, outputs: &[Id]) -> Vec<Id> {
-    let mut need = vec![false; g.len()];
-    let mut stack = outputs.to_vec();
-    while let Some(id) = stack.pop() {
-        if std::mem::replace(&mut need[id.0 as usize], true) {
-            continue;
-        }
-        match g.node(id) {
-            Node::Unary(_, a) | Node::Powi(a, _) => stack.push(a),
-            Node::Binary(_, a, b) => stack.extend([a, b]),
-            Node::Const(_) | Node::Var(_) => {}
-        }
-    }
-    (0..g.len())
-        .filter(|&i| need[i])
-        .map(|i| Id(i as u32))
-        .collect()
-}
-
 /// One function as `{"function", .., "outputs", "nodes"}`, its nodes renumbered from 0.
 fn function(m: &Model, head: Vec<(&'static str, J)>, outputs: &[Id]) -> J {
     let g = &m.graph;
-    let ids = reachable(g, outputs);
+    let ids = g.reachable(outputs.iter().copied());
     let mut local = vec![0usize; g.len()];
     for (k, id) in ids.iter().enumerate() {
         local[id.0 as usize] = k;

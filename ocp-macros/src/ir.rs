@@ -90,6 +90,27 @@ impl Graph {
         self.nodes.len()
     }
 
+    /// The nodes `roots` depend on, themselves included, in arena (evaluation) order: every
+    /// operand comes before the nodes that read it.
+    pub fn reachable(&self, roots: impl IntoIterator<Item = Id>) -> Vec<Id> {
+        let mut need = vec![false; self.len()];
+        let mut stack: Vec<Id> = roots.into_iter().collect();
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut need[id.0 as usize], true) {
+                continue;
+            }
+            match self.node(id) {
+                Node::Unary(_, a) | Node::Powi(a, _) => stack.push(a),
+                Node::Binary(_, a, b) => stack.extend([a, b]),
+                Node::Const(_) | Node::Var(_) => {}
+            }
+        }
+        (0..self.len())
+            .filter(|&i| need[i])
+            .map(|i| Id(i as u32))
+            .collect()
+    }
+
     /// The literal value of a node, if it is a constant.
     pub fn as_const(&self, id: Id) -> Option<f64> {
         match self.node(id) {

@@ -135,6 +135,11 @@ pub struct EnvArgs {
     /// Number of humans.
     #[arg(long, default_value_t = 5, allow_negative_numbers = true)]
     pub humans: i64,
+    /// Radius of the crossing circle (m), which also places the robot's start `(0, -R)` and
+    /// goal `(0, R)`: CrowdNav's 4 m by default; positive, at most 100. A larger circle makes
+    /// room for more humans (CrowdNav++ runs 20 humans on one of 6 m).
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
+    pub circle_radius: Option<f64>,
     /// Randomise human radius and preferred speed.
     #[arg(long)]
     pub randomize_attributes: bool,
@@ -350,6 +355,16 @@ impl EnvArgs {
         let time_limit = EnvConfig::default().time_limit;
         check_time_step(self.time_step, time_limit)?;
         let human_num = count("--humans", self.humans, 0)?;
+        let default = ScenarioConfig::default();
+        let circle_radius = match self.circle_radius {
+            None => default.circle_radius,
+            Some(r) if r.is_finite() && r > 0.0 && r <= MAX_CIRCLE_RADIUS => r,
+            Some(r) => {
+                return Err(CliError::input(format!(
+                    "--circle-radius must be positive and at most {MAX_CIRCLE_RADIUS} m, got {r}"
+                )))
+            }
+        };
         Ok(EnvConfig {
             scenario: ScenarioConfig {
                 crossing: match self.crossing {
@@ -358,7 +373,8 @@ impl EnvArgs {
                 },
                 human_num: human_num as usize,
                 randomize_attributes: self.randomize_attributes,
-                ..ScenarioConfig::default()
+                circle_radius,
+                ..default
             },
             time_step: self.time_step,
             robot_visible: self.visible,
@@ -433,6 +449,10 @@ pub const MAX_EPISODE_STEPS: f64 = 1e6;
 
 /// The most worker threads `--jobs` may ask for.
 pub const MAX_JOBS: i64 = 1024;
+
+/// The largest `--circle-radius` (m): beyond it an episode's time limit is far too short to
+/// cross the circle.
+pub const MAX_CIRCLE_RADIUS: f64 = 100.0;
 
 /// Checks a time step: positive, at most the time limit, and long enough that an episode
 /// takes at most [`MAX_EPISODE_STEPS`] steps.

@@ -78,6 +78,7 @@ fn table_settings(
         phase: value_name(a.env.phase),
         crossing: value_name(a.env.crossing),
         humans: config.env.scenario.human_num as u32,
+        circle_radius: a.env.circle_radius,
         randomize_attributes: config.env.scenario.randomize_attributes,
         visible: config.env.robot_visible,
         time_step: config.env.time_step,

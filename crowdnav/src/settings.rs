@@ -89,6 +89,9 @@ pub struct TableSettings {
     pub crossing: String,
     /// `--humans`.
     pub humans: u32,
+    /// `--circle-radius` (m), when given (CrowdNav's 4 m otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub circle_radius: Option<f64>,
     /// `--randomize-attributes`.
     pub randomize_attributes: bool,
     /// `--visible`.
@@ -189,6 +192,7 @@ mod tests {
             phase: "test".into(),
             crossing: "circle".into(),
             humans: 5,
+            circle_radius: None,
             randomize_attributes: false,
             visible: false,
             time_step: 0.2,

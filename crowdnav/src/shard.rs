@@ -437,6 +437,7 @@ mod tests {
             phase: "test".into(),
             crossing: "circle".into(),
             humans: 0,
+            circle_radius: None,
             randomize_attributes: false,
             visible: false,
             time_step: 0.2,

@@ -941,3 +941,51 @@ fn an_unfinished_table_directory_is_refused_and_a_finished_run_clears_it() {
     assert!(!dir.join("INCOMPLETE").exists());
     crowdnav_ok(&["compare", dir_s]);
 }
+
+#[test]
+fn a_larger_circle_makes_room_for_more_humans() {
+    for bad in ["0", "-1", "nan", "inf", "101"] {
+        let args = [
+            "run",
+            "--controller",
+            "ORCA",
+            "--case",
+            "0",
+            "--circle-radius",
+            bad,
+        ];
+        assert_one_line_error(&args, "--circle-radius must be positive and at most 100 m");
+    }
+    let twenty = |extra: &[&'static str]| {
+        let base = [
+            "run",
+            "--controller",
+            "ORCA",
+            "--case",
+            "0",
+            "--humans",
+            "20",
+        ];
+        [&base[..], extra].concat()
+    };
+    let dir = scratch("circle-radius");
+    let csv = dir.join("trajectory.csv");
+    let path = csv.to_str().expect("utf-8");
+    crowdnav_ok(
+        &[
+            &twenty(&["--circle-radius", "6"])[..],
+            &["--trajectory", path],
+        ]
+        .concat(),
+    );
+    let text = std::fs::read_to_string(&csv).expect("trajectory");
+    let first: Vec<f64> = text
+        .lines()
+        .nth(1)
+        .expect("a first step")
+        .split(',')
+        .map(|v| v.parse().expect("a number"))
+        .collect();
+    // time, then the robot's px, py: the start (0, -R).
+    assert_eq!((first[1], first[2]), (0.0, -6.0), "{text}");
+}

@@ -8,6 +8,7 @@
 //! interior-point solve at the deadline the SQP sets.
 
 use crate::qp::{QpBackend, QpRequest, QpStatus, QpStructure};
+use crate::settings::SettingsError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -51,14 +52,35 @@ impl Deadline {
     }
 }
 
-/// Clarabel's own settings, those [`QpRequest`] does not set.
+/// Clarabel's own settings, those [`QpRequest`] does not set; built with
+/// [`ClarabelSettings::new`], which refuses a value Clarabel cannot use.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClarabelSettings {
-    /// Fraction of the distance to the cone boundary that one interior-point step may cover
-    /// (Clarabel's `max_step_fraction`), in `(0, 1)`. 0.999 rather than Clarabel's own 0.99:
-    /// the SQP's QPs are warm in the sense that their active set changes little, and the
-    /// longer steps take fewer interior-point iterations at the same status.
-    pub max_step_fraction: f64,
+    max_step_fraction: f64,
+}
+
+impl ClarabelSettings {
+    /// Settings with the fraction of the distance to the cone boundary that one
+    /// interior-point step may cover (Clarabel's `max_step_fraction`).
+    ///
+    /// # Errors
+    /// A fraction outside `(0, 1)`.
+    pub fn new(max_step_fraction: f64) -> Result<Self, SettingsError> {
+        if !(max_step_fraction > 0.0 && max_step_fraction < 1.0) {
+            return Err(SettingsError {
+                field: "max_step_fraction",
+                reason: "must lie in (0, 1)",
+            });
+        }
+        Ok(ClarabelSettings { max_step_fraction })
+    }
+
+    /// The step fraction: 0.999 by default rather than Clarabel's own 0.99, since the SQP's
+    /// QPs are warm in the sense that their active set changes little, and the longer steps
+    /// take fewer interior-point iterations at the same status.
+    pub fn max_step_fraction(&self) -> f64 {
+        self.max_step_fraction
+    }
 }
 
 impl Default for ClarabelSettings {
@@ -84,12 +106,7 @@ pub struct ClarabelQp {
 }
 
 impl ClarabelQp {
-    /// Clarabel's settings; `None` for values it refuses (a step fraction outside `(0, 1)`),
-    /// which makes every solve fail.
     fn settings_from(r: QpRequest, s: &ClarabelSettings) -> Option<DefaultSettings<f64>> {
-        if !(s.max_step_fraction > 0.0 && s.max_step_fraction < 1.0) {
-            return None;
-        }
         DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
@@ -284,13 +301,14 @@ mod tests {
     }
 
     #[test]
-    fn a_step_fraction_clarabel_refuses_fails_every_solve() {
-        for bad in [0.0, 1.0, f64::NAN] {
-            let settings = ClarabelSettings {
-                max_step_fraction: bad,
-            };
-            let mut qp = small_qp(false, &settings);
-            assert_eq!(solve(&mut qp), QpStatus::Failed, "{bad}");
+    fn a_step_fraction_outside_the_unit_interval_is_refused() {
+        for bad in [0.0, 1.0, -0.5, f64::NAN] {
+            let e = ClarabelSettings::new(bad).unwrap_err();
+            assert_eq!(e.field, "max_step_fraction", "{bad}");
         }
+        let s = ClarabelSettings::new(0.99).unwrap();
+        assert_eq!(s.max_step_fraction(), 0.99);
+        let mut qp = small_qp(false, &s);
+        assert_eq!(solve(&mut qp), QpStatus::Solved);
     }
 }

@@ -49,7 +49,7 @@ struct Recorder<M: OcpModel> {
     robot: Robot,
     kind: Kind,
     log: Arc<Mutex<Log>>,
-    /// A copy of the controller's NLP, for the cold initial guess and the bounds.
+    /// A copy of the controller's NLP, for the cold initial guess.
     nlp: OcpNlp<M>,
     /// The instance being solved, between the two calls of the hook.
     open: Option<Instance>,
@@ -59,9 +59,6 @@ impl<M: OcpModel + Send> SolveHook<M> for Recorder<M> {
     fn before_solve(&mut self, s: &OcpSolver<M>) {
         let lay = s.layout();
         let data = s.nlp();
-        // Copies cannot fail: the sizes are the model's own and the values were accepted.
-        let _ = self.nlp.set_initial_state(data.initial_state());
-        let _ = self.nlp.set_params(data.params());
         let obstacles: Vec<Vec<Vec<f64>>> = (0..=lay.horizon)
             .map(|k| {
                 (0..lay.obstacles)
@@ -69,16 +66,11 @@ impl<M: OcpModel + Send> SolveHook<M> for Recorder<M> {
                     .collect()
             })
             .collect();
-        for (k, stage) in obstacles.iter().enumerate() {
-            for (i, o) in stage.iter().enumerate() {
-                let _ = self.nlp.set_obstacle(k, i, o);
-            }
-        }
         let (n, m) = (s.num_variables(), s.num_constraints());
         let (mut z, mut lam, mut lam_x) = (vec![0.0; n], vec![0.0; m], vec![0.0; n]);
         let cold = !s.is_warm();
         if cold {
-            self.nlp.initial_guess(&mut z);
+            self.cold_guess(data, &obstacles, &mut z);
         } else {
             z.copy_from_slice(s.primal());
             z[..lay.nx()].copy_from_slice(data.initial_state());
@@ -88,7 +80,7 @@ impl<M: OcpModel + Send> SolveHook<M> for Recorder<M> {
                 *l = up - lo;
             }
         }
-        project(&self.nlp, &mut z);
+        project(data, &mut z);
         let log = self.log.lock().unwrap_or_else(PoisonError::into_inner);
         self.open = Some(Instance {
             spec: registry::spec_name(self.robot, self.kind),
@@ -118,6 +110,22 @@ impl<M: OcpModel + Send> SolveHook<M> for Recorder<M> {
             let mut log = self.log.lock().unwrap_or_else(PoisonError::into_inner);
             log.instances.push(inst);
         }
+    }
+}
+
+impl<M: OcpModel> Recorder<M> {
+    /// The NLP's initial guess for the data of `data` (the solver's NLP, whose
+    /// `initial_guess` needs it mutable), computed on the recorder's copy.
+    fn cold_guess(&mut self, data: &OcpNlp<M>, obstacles: &[Vec<Vec<f64>>], z: &mut [f64]) {
+        // Copies cannot fail: the sizes are the model's own and the values were accepted.
+        let _ = self.nlp.set_initial_state(data.initial_state());
+        let _ = self.nlp.set_params(data.params());
+        for (k, stage) in obstacles.iter().enumerate() {
+            for (i, o) in stage.iter().enumerate() {
+                let _ = self.nlp.set_obstacle(k, i, o);
+            }
+        }
+        self.nlp.initial_guess(z);
     }
 }
 
@@ -156,13 +164,10 @@ impl ModelOp for ClosedLoop {
             nlp: OcpNlp::new(M::default()).map_err(|e| e.to_string())?,
             open: None,
         };
-        let setup = Setup {
-            robot: self.robot,
-            kind: self.kind,
-            gamma: self.kind.uses_gamma().then_some(self.gamma),
-            overrides: &[],
-            settings: registry::settings_for_kind(self.kind, registry::settings()),
-        };
+        let gamma = self.kind.uses_gamma().then_some(self.gamma);
+        let settings = controller_settings(self.kind);
+        let setup = Setup::new(self.robot, self.kind, gamma, &[], settings);
+        let setup = setup.map_err(|e| e.to_string())?;
         let controller = setup.controller(model).map_err(|e| e.to_string())?;
         let mut controller = controller.with_hook(Box::new(recorder));
         for case in 0..self.cases {
@@ -200,7 +205,8 @@ fn episode(c: &mut dyn Controller, case: u32, log: &Mutex<Log>) -> Result<(), St
     }
 }
 
-/// The settings the timed replays run: full SQP, closed-loop settings as `kind` runs them.
-pub fn replay_settings(kind: Kind) -> SqpSettings {
+/// The settings of controller `kind` in closed loop and in the timed replays: full SQP, the
+/// registry's closed-loop settings as `kind` runs them.
+pub fn controller_settings(kind: Kind) -> SqpSettings {
     registry::settings_for_kind(kind, registry::settings())
 }

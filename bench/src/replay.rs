@@ -1,7 +1,7 @@
 //! Timed replays: every recorded [`Instance`] solved again from its recorded starting point,
 //! with full SQP and with one real-time iteration.
 
-use crate::record::{replay_settings, Instance};
+use crate::record::{controller_settings, Instance};
 use ocp_runtime::{OcpModel, OcpSolver, SolveStatus, SqpMode, SqpSettings};
 use problems::registry::{Kind, ModelOp};
 use std::time::Instant;
@@ -45,7 +45,7 @@ impl ModelOp for NewTimed {
     type Output = Result<Box<dyn Replay>, String>;
 
     fn apply<M: OcpModel + Default + Send + 'static>(self, _: M) -> Self::Output {
-        let full = replay_settings(self.0);
+        let full = controller_settings(self.0);
         let rti = SqpSettings {
             mode: SqpMode::Rti,
             ..full

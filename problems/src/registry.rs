@@ -527,52 +527,68 @@ pub fn build_tuned(
     overrides: &[(String, f64)],
     settings: SqpSettings,
 ) -> Result<Box<dyn Controller>, RegistryError> {
-    // The tuning's and the overrides' errors come before the slot count's.
-    apply_overrides(tuning(robot, kind, gamma)?, overrides)?;
-    let slots = Slots::of_overrides(overrides)?;
-    let setup = Setup {
-        robot,
-        kind,
-        gamma,
-        overrides,
-        settings,
-    };
-    with_model_slots(robot, kind, slots, setup)
+    let setup = Setup::new(robot, kind, gamma, overrides, settings)?;
+    with_model_slots(robot, kind, setup.slots, setup)
 }
 
-/// Everything a registry controller is built from, but its model ([`build_tuned`]).
-#[derive(Clone, Copy, Debug)]
-pub struct Setup<'a> {
-    /// The robot.
-    pub robot: Robot,
-    /// The controller.
-    pub kind: Kind,
-    /// The CBF decay rate, for the kinds that have one.
-    pub gamma: Option<f64>,
-    /// Tuning overrides ([`apply_overrides`]).
-    pub overrides: &'a [(String, f64)],
-    /// The solver's settings.
-    pub settings: SqpSettings,
+/// Everything a registry controller is built from, but its model, checked: the tuning with
+/// its overrides applied ([`apply_overrides`]), the prediction spread and the slot count.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    kind: Kind,
+    map: RobotMap,
+    tuning: Vec<ParamValue>,
+    spread: f64,
+    slots: Slots,
+    settings: SqpSettings,
 }
 
-impl Setup<'_> {
-    /// The controller on `model`, typed: `model` must be the one [`with_model_slots`] gives
-    /// this robot, kind and slot count (a [`ModelOp`] receives it), which a caller needs to reach the solver
-    /// or to add a [`SolveHook`](crate::mpc::SolveHook).
-    pub fn controller<M: OcpModel>(self, model: M) -> Result<MpcController<M>, RegistryError> {
-        let tuning = tuning(self.robot, self.kind, self.gamma)?;
-        let (t, spread) = apply_overrides(tuning, self.overrides)?;
-        let map = match self.robot {
+impl Setup {
+    /// The setup of controller `kind` for `robot`, as [`build_tuned`] takes its arguments.
+    ///
+    /// # Errors
+    /// Those of [`tuning`] and [`apply_overrides`], then a slot count that is not compiled
+    /// ([`Slots::of_overrides`]).
+    pub fn new(
+        robot: Robot,
+        kind: Kind,
+        gamma: Option<f64>,
+        overrides: &[(String, f64)],
+        settings: SqpSettings,
+    ) -> Result<Setup, RegistryError> {
+        let (tuning, spread) = apply_overrides(tuning(robot, kind, gamma)?, overrides)?;
+        let slots = Slots::of_overrides(overrides)?;
+        let map = match robot {
             Robot::DoubleIntegrator => RobotMap::DoubleIntegrator,
             Robot::Unicycle => RobotMap::Unicycle,
         };
-        MpcController::new(self.kind.name(), map, model, self.settings, &t)
-            .and_then(|c| c.with_prediction_spread(spread))
+        Ok(Setup {
+            kind,
+            map,
+            tuning,
+            spread,
+            slots,
+            settings,
+        })
+    }
+
+    /// The obstacle slots of the model this setup needs ([`with_model_slots`]).
+    pub fn slots(&self) -> Slots {
+        self.slots
+    }
+
+    /// The controller on `model`, typed: `model` must be the one [`with_model_slots`] gives
+    /// this robot, kind and [`slots`](Self::slots) (a [`ModelOp`] receives it), which a caller
+    /// needs to reach the solver or to add a [`SolveHook`](crate::mpc::SolveHook).
+    pub fn controller<M: OcpModel>(&self, model: M) -> Result<MpcController<M>, RegistryError> {
+        let name = self.kind.name();
+        MpcController::new(name, self.map, model, self.settings, &self.tuning)
+            .and_then(|c| c.with_prediction_spread(self.spread))
             .map_err(|e| RegistryError::Setup(e.to_string()))
     }
 }
 
-impl ModelOp for Setup<'_> {
+impl ModelOp for Setup {
     type Output = Result<Box<dyn Controller>, RegistryError>;
 
     fn apply<M: OcpModel + Default + Send + 'static>(self, model: M) -> Self::Output {

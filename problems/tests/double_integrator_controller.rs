@@ -263,13 +263,14 @@ impl SolveHook<DiOurs> for Recorder {
 fn the_solve_hook_sees_every_solve_and_each_one_replays() {
     let log = Arc::new(Mutex::new(Vec::new()));
     let settings = registry::settings_for_kind(Kind::Ours, registry::settings());
-    let setup = registry::Setup {
-        robot: Robot::DoubleIntegrator,
-        kind: Kind::Ours,
-        gamma: Some(GAMMA),
-        overrides: &[],
+    let setup = registry::Setup::new(
+        Robot::DoubleIntegrator,
+        Kind::Ours,
+        Some(GAMMA),
+        &[],
         settings,
-    };
+    )
+    .expect("setup");
     let recorder = Recorder {
         log: Arc::clone(&log),
     };

@@ -295,20 +295,16 @@ impl<M: OcpModel, B: QpBackend> OcpSolver<M, B> {
         let n = self.num_variables();
         InputError::check("lower bound multipliers", lower, n)?;
         InputError::check("upper bound multipliers", upper, n)?;
-        let (cache_lo, cache_up) = (&mut self.mu_lower, &mut self.mu_upper);
-        cache_lo.fill(0.0);
-        cache_up.fill(0.0);
         self.sqp.with_iterate(|nlp, _, _, mul, muu| {
             let sh = nlp.shape();
             for (m, &i) in mul.iter_mut().zip(&sh.lower_bounded) {
                 *m = lower[i];
-                cache_lo[i] = lower[i];
             }
             for (m, &i) in muu.iter_mut().zip(&sh.upper_bounded) {
                 *m = upper[i];
-                cache_up[i] = upper[i];
             }
         });
+        self.cache_bound_multipliers();
         Ok(())
     }
 

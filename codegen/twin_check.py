@@ -1,6 +1,8 @@
 """The CasADi twins rebuilt from the spec exports (`twin.py`) against the hand-written ones of
 `specs.py`, for the eight paper specs: the layout (sizes, parameter order, input bounds) and
-every stage function's value, dense Jacobian and dense weighted Hessian at random points.
+every stage function's value, dense Jacobian and dense weighted Hessian at random points, and
+the whole NLP (objective, constraints and their derivatives) of `twin.Nlp` against
+`specs.Spec.build_nlp`.
 
     codegen/.venv/bin/python codegen/twin_check.py [--points K] [--report codegen/twin_report.md]
 
@@ -13,6 +15,7 @@ import os
 import sys
 import zlib
 
+import casadi as ca
 import numpy as np
 
 import specs
@@ -21,6 +24,8 @@ import twin
 HERE = os.path.dirname(os.path.abspath(__file__))
 # Relative tolerance |a - b| <= TOL * max(1, |b|), entry by entry.
 TOL = 1e-12
+# Random points of the whole-NLP comparison per spec.
+NLP_POINTS = 100
 
 
 def layout_problems(spec, export):
@@ -108,6 +113,47 @@ def compare(spec, export, points, rng):
     return [(f, *worst[f]) for f, _, _ in fns], unmatched
 
 
+def nlp_functions(z, P, f, g):
+    """f, grad f, g, dense jac g and the dense Hessian of f + lam . g, as one Function."""
+    lam = ca.SX.sym("lam", g.shape[0])
+    hess = ca.hessian(f + ca.dot(lam, g), z)[0]
+    outs = [f, ca.gradient(f, z), g, ca.jacobian(g, z), hess]
+    return ca.Function("nlp", [z, P, lam], [ca.densify(e) for e in outs])
+
+
+NLP_PARTS = ["f", "grad f", "g", "jac g", "hess L"]
+
+
+def compare_nlp(spec, export, points, rng):
+    """Largest relative differences of the whole NLP, per part of `NLP_PARTS`, and the
+    layout problems (sizes, row kinds, bounds)."""
+    tw = twin.Nlp(export)
+    z, P, f, g, blocks = spec.build_nlp()
+    hand = nlp_functions(z, P, f, g)
+    ours = nlp_functions(tw.z, tw.P, tw.objective(), tw.g)
+    problems = []
+    hand_kinds = [b["kind"] for b in blocks for _ in range(b["end"] - b["start"])]
+    if (spec.n, len(hand_kinds), spec.nP) != (tw.L.n, tw.m, tw.L.nP):
+        problems.append(f"sizes: specs.py {(spec.n, len(hand_kinds), spec.nP)}, "
+                        f"twin {(tw.L.n, tw.m, tw.L.nP)}")
+        return [float("inf")] * len(NLP_PARTS), problems
+    if hand_kinds != tw.kinds():
+        problems.append("row kinds differ")
+    if list(spec.variable_bounds()) != list(tw.bounds()):
+        problems.append("variable bounds differ")
+    worst = [0.0] * len(NLP_PARTS)
+    for _ in range(points):
+        x_init, _, p, _, _ = sample(rng, spec, export)
+        obs = [np.concatenate([rng.uniform(-3.0, 3.0, 2), rng.uniform(0.1, 0.5, 1)])
+               for _ in range((specs.N + 1) * specs.M)]
+        PP = np.concatenate([x_init, p, *obs])
+        zz = rng.uniform(-2.0, 2.0, spec.n)
+        lam = rng.uniform(-1.0, 1.0, tw.m)
+        for j, (a, b) in enumerate(zip(ours(zz, PP, lam), hand(zz, PP, lam))):
+            worst[j] = max(worst[j], rel_err(a, b))
+    return worst, problems
+
+
 def report(results, points):
     lines = [
         "# Twins from the spec exports against the hand-written twins",
@@ -124,12 +170,26 @@ def report(results, points):
         "| spec | layout | function | value | Jacobian | Hessian |",
         "|---|---|---|---|---|---|",
     ]
-    for name, problems, rows, unmatched in results:
+    for name, problems, rows, unmatched, _ in results:
         layout = "same" if not problems else "; ".join(problems)
         for f, v, j, h in rows:
             lines.append(f"| {name} | {layout} | {f} | {v:.1e} | {j:.1e} | {h:.1e} |")
         for f in unmatched:
             lines.append(f"| {name} | {layout} | {f} | - | - | - |")
+    lines += [
+        "",
+        "The whole NLP that `twin.Nlp` transcribes from the export against the one of",
+        "`specs.py`'s `build_nlp`: sizes, row kinds and variable bounds, then the objective, its",
+        "gradient, the constraints, their dense Jacobian and the dense Hessian of",
+        f"`f + lam . g` at {NLP_POINTS} random points per spec (`z ~ U(-2, 2)`, `lam ~ U(-1, 1)`,",
+        "`x_init`, `p` and every obstacle as above).",
+        "",
+        "| spec | layout | " + " | ".join(NLP_PARTS) + " |",
+        "|---|---|" + "---|" * len(NLP_PARTS),
+    ]
+    for name, _, _, _, (worst, problems) in results:
+        layout = "same" if not problems else "; ".join(problems)
+        lines.append(f"| {name} | {layout} | " + " | ".join(f"{w:.1e}" for w in worst) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -147,10 +207,13 @@ def main():
         problems = layout_problems(spec, export)
         rows, unmatched = compare(spec, export, args.points, rng)
         bad = [r for r in rows if max(r[1:]) > TOL]
+        nlp = compare_nlp(spec, export, NLP_POINTS, rng)
         ok = ok and not problems and not unmatched and not bad
-        results.append((name, problems, rows, unmatched))
+        ok = ok and not nlp[1] and max(nlp[0]) <= TOL
+        results.append((name, problems, rows, unmatched, nlp))
         worst = max((max(r[1:]) for r in rows), default=0.0)
-        print(f"{name}: {len(rows)} functions, largest difference {worst:.1e}"
+        print(f"{name}: {len(rows)} functions, largest difference {worst:.1e}; NLP "
+              f"{max(nlp[0]):.1e}" + (f" ({nlp[1]})" if nlp[1] else "")
               + ("" if not (problems or unmatched) else f", problems: {problems + unmatched}"))
     others = []
     for file in sorted(os.listdir(args.exports)):

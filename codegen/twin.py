@@ -119,9 +119,15 @@ def function_key(function):
     return function["function"]
 
 
-def stage_functions(export):
+def c_name(key, prefix=""):
+    """The C name of stage function `key`: `dynamics`, ..., `barrier_<name>`, after `prefix`."""
+    return prefix + key.replace(":", "_")
+
+
+def stage_functions(export, prefix=""):
     """Dict: function key -> (value, jac, hess) `casadi.Function`s, for every function with
-    at least one output. Inputs `x, u, p, s, o`; the Hessian also takes `w`."""
+    at least one output, named `c_name(key, prefix)` and that name plus `_jac` and `_hess`.
+    Inputs `x, u, p, s, o`; the Hessian also takes `w`."""
     names = leaf_names(export)
     out = {}
     for function in export["functions"]:
@@ -137,7 +143,7 @@ def stage_functions(export):
         hess = ca.densify(ca.hessian(ca.dot(w, val), xu)[0])
         ins = [sym[k] for k in LEAVES]
         key = function_key(function)
-        base = key.replace(":", "_")
+        base = c_name(key, prefix)
         out[key] = (
             ca.Function(base, ins, [val], list(LEAVES), ["value"]),
             ca.Function(base + "_jac", ins, [jac], list(LEAVES), ["jac"]),

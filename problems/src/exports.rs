@@ -15,21 +15,46 @@ use std::path::{Path, PathBuf};
 /// A model usable from any thread.
 pub type Model = &'static (dyn OcpModel + Sync);
 
-/// Every model as `(export name, model)`: the paper's eight specs under their manifest names
-/// (`codegen/README.md`), then the three examples under their example names.
-pub static MODELS: [(&str, Model); 11] = [
-    ("di_dc", &DiMpcDc),
-    ("di_dcbf", &DiMpcDcbf),
-    ("di_scmpc", &DiScmpcCbf),
-    ("di_ours", &DiOurs),
-    ("uni_dc", &UniMpcDc),
-    ("uni_dcbf", &UniMpcDcbf),
-    ("uni_scmpc", &UniScmpcCbf),
-    ("uni_ours", &UniOurs),
-    ("point_mass_3d", &PointMass3d),
-    ("bicycle", &Bicycle),
-    ("cart_pole", &CartPole),
-];
+/// Declares [`MODELS`] and [`visit`] from one list, so that the two cannot disagree.
+macro_rules! models {
+    ($($name:literal => $ty:ident),* $(,)?) => {
+        /// Every model as `(export name, model)`: the paper's eight specs under their manifest
+        /// names (`codegen/README.md`), then the three examples under their example names.
+        pub static MODELS: [(&str, Model); [$($name),*].len()] = [$(($name, &$ty)),*];
+
+        /// Calls `v` with the concrete type of model `name` of [`MODELS`]; `None` for a name
+        /// that is not there.
+        pub fn visit<V: Visit>(name: &str, v: V) -> Option<V::Out> {
+            match name {
+                $($name => Some(v.visit::<$ty>(name)),)*
+                _ => None,
+            }
+        }
+    };
+}
+
+/// Something to do with the concrete type of a model of [`MODELS`] (build an `OcpSolver` for
+/// it, check it against its twin), see [`visit`].
+pub trait Visit {
+    /// What the visit returns.
+    type Out;
+    /// Called with the model type of the model named `name`.
+    fn visit<M: OcpModel + Default + Send + Sync + 'static>(self, name: &str) -> Self::Out;
+}
+
+models! {
+    "di_dc" => DiMpcDc,
+    "di_dcbf" => DiMpcDcbf,
+    "di_scmpc" => DiScmpcCbf,
+    "di_ours" => DiOurs,
+    "uni_dc" => UniMpcDc,
+    "uni_dcbf" => UniMpcDcbf,
+    "uni_scmpc" => UniScmpcCbf,
+    "uni_ours" => UniOurs,
+    "point_mass_3d" => PointMass3d,
+    "bicycle" => Bicycle,
+    "cart_pole" => CartPole,
+}
 
 /// The command that rewrites the committed exports, for messages.
 pub const COMMAND: &str = "cargo run -p problems --bin export-specs -- codegen/exports";
@@ -110,6 +135,22 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `visit` hands over the type of each model of `MODELS` under its name, and nothing else.
+    #[test]
+    fn visit_hands_over_the_type_of_each_model() {
+        struct Name;
+        impl Visit for Name {
+            type Out = &'static str;
+            fn visit<M: OcpModel + Default + Send + Sync + 'static>(self, _: &str) -> Self::Out {
+                M::default().layout().name
+            }
+        }
+        for (name, model) in MODELS {
+            assert_eq!(visit(name, Name), Some(model.layout().name), "{name}");
+        }
+        assert_eq!(visit("no_such_model", Name), None);
     }
 
     #[test]

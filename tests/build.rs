@@ -2,7 +2,10 @@
 //! with the compiler that the `cc` crate finds for them, as a build script would.
 
 fn main() {
-    for (from, to) in [("TARGET", "CROSS_VALIDATION_TARGET"), ("HOST", "CROSS_VALIDATION_HOST")] {
+    for (from, to) in [
+        ("TARGET", "CROSS_VALIDATION_TARGET"),
+        ("HOST", "CROSS_VALIDATION_HOST"),
+    ] {
         let value = std::env::var(from).unwrap_or_default();
         println!("cargo:rustc-env={to}={value}");
     }

@@ -10,25 +10,34 @@
 //! model type (static dispatch, as the solver does); the C side calls through CasADi's calling
 //! convention (`arg`/`res` pointer arrays, work vectors allocated once).
 //!
-//! The C twins are compiled at the level of `CASADI_TWINS_OPT` (see `tests/build.rs`; the
-//! default 0 keeps the test build short). The level is part of every C benchmark's name
-//! (`casadi_c_O2`), so a run at -O0 cannot be mistaken for an optimised one.
+//! The C twins (`codegen/twins/<spec>/<spec>.c`) are compiled when the bench starts, at the
+//! level of `CASADI_TWINS_OPT` (0 to 3, default 0, as the tests compile them;
+//! `TwinOptions::opt_level`). The level is part of every C benchmark's name (`casadi_c_O2`),
+//! so a run at -O0 cannot be mistaken for an optimised one. The points are drawn from the
+//! twin's check ranges (`Twin::check_ranges`).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use cross_validation::casadi::Function;
-use cross_validation::sample;
+use cross_validation::{CheckRanges, Function, Twin, TwinOptions};
 use ocp_runtime::model::{OcpModel, StageArgs, StageFn};
 use problems::double_integrator::DiOurs;
 use problems::unicycle::UniOurs;
 use rand::rngs::StdRng;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use std::hint::black_box;
 use std::time::Duration;
 
 /// Sample points per spec.
 const POINTS: usize = 64;
-/// Optimisation level of the C twins in this build.
-const C_OPT: &str = env!("CASADI_TWINS_OPT");
+/// Optimisation level of the C twins: `CASADI_TWINS_OPT`, 0 unless it is 1, 2 or 3.
+fn c_opt() -> u32 {
+    match std::env::var("CASADI_TWINS_OPT").as_deref() {
+        Ok("1") => 1,
+        Ok("2") => 2,
+        Ok("3") => 3,
+        Ok("0") | Err(_) => 0,
+        Ok(other) => panic!("CASADI_TWINS_OPT must be 0, 1, 2 or 3, got {other:?}"),
+    }
+}
 
 /// One sample point: state, input, parameters, one obstacle per obstacle slot, Hessian weights.
 struct Point {
@@ -40,19 +49,24 @@ struct Point {
     w_path: Vec<f64>,
 }
 
-fn points(model: &dyn OcpModel, seed: u64) -> Vec<Point> {
+fn draw(rng: &mut StdRng, ranges: &[[f64; 2]]) -> Vec<f64> {
+    ranges
+        .iter()
+        .map(|&[lo, hi]| rng.random_range(lo..=hi))
+        .collect()
+}
+
+fn points(model: &dyn OcpModel, r: &CheckRanges, seed: u64) -> Vec<Point> {
     let l = model.layout();
     let mut rng = StdRng::seed_from_u64(seed);
     let paths = model.info(StageFn::StatePath).outputs;
     (0..POINTS)
         .map(|_| {
-            let x = sample::draw(&mut rng, l.states, sample::variable_range);
-            let u = sample::draw(&mut rng, l.inputs, sample::variable_range);
-            let p = sample::draw(&mut rng, l.params, sample::param_range);
-            let o = (0..l.obstacles)
-                .map(|_| sample::obstacle(&mut rng, l.obstacle_fields, x[0], x[1]))
-                .collect();
-            let w_dyn = sample::draw(&mut rng, l.states, |_| (-2.0, 2.0));
+            let x = draw(&mut rng, &r.x);
+            let u = draw(&mut rng, &r.u);
+            let p = draw(&mut rng, &r.p);
+            let o = (0..l.obstacles).map(|_| draw(&mut rng, &r.o)).collect();
+            let w_dyn = (0..l.nx()).map(|_| rng.random_range(-2.0..=2.0)).collect();
             let w_path = (0..paths).map(|i| 0.5 + i as f64).collect();
             Point {
                 x,
@@ -77,30 +91,40 @@ struct Twins {
 }
 
 impl Twins {
-    fn new(spec: &str, f: &str) -> Twins {
-        let value = Function::get(&format!("{spec}_{f}"));
-        let jac = Function::get(&format!("{spec}_{f}_jac"));
-        let hess = Function::get(&format!("{spec}_{f}_hess"));
+    fn new(twin: &Twin, f: &str) -> Twins {
+        let get = |suffix: &str| {
+            let name = format!("{}_{f}{suffix}", twin.name());
+            twin.function(&name).unwrap_or_else(|e| panic!("{e}"))
+        };
+        let (value, jac, hess) = (get(""), get("_jac"), get("_hess"));
+        let len = |f: &Function| f.output_shape().0 * f.output_shape().1;
         Twins {
-            out: vec![0.0; value.output_lengths()[0]],
-            jac_out: vec![0.0; jac.output_lengths()[0]],
-            hess_out: vec![0.0; hess.output_lengths()[0]],
+            out: vec![0.0; len(&value)],
+            jac_out: vec![0.0; len(&jac)],
+            hess_out: vec![0.0; len(&hess)],
             value,
             jac,
             hess,
         }
     }
     fn value(&mut self, pt: &Point, o: &[f64]) {
-        self.value
-            .eval(&[&pt.x, &pt.u, &pt.p, o], &mut [&mut self.out]);
+        let s: &[f64] = &[];
+        let r = self.value.eval(&[&pt.x, &pt.u, &pt.p, s, o], &mut self.out);
+        r.expect("C value");
     }
     fn jac(&mut self, pt: &Point, o: &[f64]) {
-        self.jac
-            .eval(&[&pt.x, &pt.u, &pt.p, o], &mut [&mut self.jac_out]);
+        let s: &[f64] = &[];
+        let r = self
+            .jac
+            .eval(&[&pt.x, &pt.u, &pt.p, s, o], &mut self.jac_out);
+        r.expect("C Jacobian");
     }
     fn hess(&mut self, pt: &Point, o: &[f64], w: &[f64]) {
-        self.hess
-            .eval(&[&pt.x, &pt.u, &pt.p, o, w], &mut [&mut self.hess_out]);
+        let s: &[f64] = &[];
+        let r = self
+            .hess
+            .eval(&[&pt.x, &pt.u, &pt.p, s, o, w], &mut self.hess_out);
+        r.expect("C Hessian");
     }
 }
 
@@ -153,16 +177,27 @@ impl What {
 /// list of criterion registrations sharing the same sampled points.
 fn bench_spec<M: OcpModel + Default>(c: &mut Criterion, spec: &str, seed: u64) {
     let model = M::default();
-    let pts = points(&model, seed);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../codegen/twins")
+        .join(spec);
+    let options = TwinOptions {
+        opt_level: c_opt(),
+        ..TwinOptions::default()
+    };
+    let twin = Twin::open_with(&dir, &options).unwrap_or_else(|e| panic!("{e}"));
+    cross_validation::check_export(&model, &twin).unwrap_or_else(|e| panic!("{e}"));
+    let pts = points(&model, twin.check_ranges(), seed);
     let no = model.layout().obstacle_fields.len();
     let zero_o = vec![0.0; no];
     let has_path = model.info(StageFn::StatePath).outputs > 0;
-    let c_name = format!("casadi_c_O{C_OPT}");
+    let c_name = format!("casadi_c_O{}", options.opt_level);
+    let barrier = format!("barrier_{}", model.layout().barriers[0]);
 
-    for (fname, f) in [
-        ("dynamics", StageFn::Dynamics),
-        ("stage_cost", StageFn::StageCost),
-        ("barrier", StageFn::Barrier(0)),
+    // Benchmark names (`barrier_value`) and C names (`barrier_h`) of each function.
+    for (fname, cname, f) in [
+        ("dynamics", "dynamics", StageFn::Dynamics),
+        ("stage_cost", "stage_cost", StageFn::StageCost),
+        ("barrier", barrier.as_str(), StageFn::Barrier(0)),
     ] {
         let barrier = matches!(f, StageFn::Barrier(_));
         for what in [What::Value, What::Jacobian, What::Hessian] {
@@ -190,7 +225,7 @@ fn bench_spec<M: OcpModel + Default>(c: &mut Criterion, spec: &str, seed: u64) {
                     }
                 })
             });
-            let mut t = Twins::new(spec, fname);
+            let mut t = Twins::new(&twin, cname);
             g.bench_function(&c_name, |bn| {
                 bn.iter(|| {
                     for pt in &pts {
@@ -248,10 +283,10 @@ fn bench_spec<M: OcpModel + Default>(c: &mut Criterion, spec: &str, seed: u64) {
             }
         })
     });
-    let mut td = Twins::new(spec, "dynamics");
-    let mut tc = Twins::new(spec, "stage_cost");
-    let mut tp = has_path.then(|| Twins::new(spec, "state_path"));
-    let mut tb = Twins::new(spec, "barrier");
+    let mut td = Twins::new(&twin, "dynamics");
+    let mut tc = Twins::new(&twin, "stage_cost");
+    let mut tp = has_path.then(|| Twins::new(&twin, "state_path"));
+    let mut tb = Twins::new(&twin, &barrier);
     g.bench_function(&c_name, |bn| {
         bn.iter(|| {
             for pt in &pts {
@@ -281,8 +316,9 @@ fn bench_spec<M: OcpModel + Default>(c: &mut Criterion, spec: &str, seed: u64) {
 
 fn derivatives(c: &mut Criterion) {
     eprintln!(
-        "CasADi C twins compiled at -O{C_OPT}{}; {POINTS} points per iteration",
-        if C_OPT == "0" {
+        "CasADi C twins compiled at -O{}{}; {POINTS} points per iteration",
+        c_opt(),
+        if c_opt() == 0 {
             " (set CASADI_TWINS_OPT=2 for a fair comparison)"
         } else {
             ""

@@ -102,7 +102,14 @@ impl fmt::Display for DerivativeReport {
                 order.push(c.function.as_str());
             }
             let line = lines.entry(&c.function).or_default();
-            line.push_str(&format!("  {} {:.1e}", c.part, c.max_error));
+            if c.part.ends_with("pattern") {
+                match c.over {
+                    0 => line.push_str(&format!("  {} complete", c.part)),
+                    k => line.push_str(&format!("  {} misses {k}", c.part)),
+                }
+            } else {
+                line.push_str(&format!("  {} {:.1e}", c.part, c.max_error));
+            }
         }
         for name in order {
             writeln!(f, "  {name}:{}", lines[name])?;
@@ -131,6 +138,19 @@ impl fmt::Display for DerivativeFailure {
             r.check.tol
         )?;
         for c in r.mismatches() {
+            if c.part.ends_with("pattern") {
+                writeln!(
+                    f,
+                    "  function {} {}: {} twin nonzero{} outside our pattern over {} points; first {}",
+                    c.function,
+                    c.part,
+                    c.over,
+                    if c.over == 1 { "" } else { "s" },
+                    c.evaluations,
+                    c.worst
+                )?;
+                continue;
+            }
             writeln!(
                 f,
                 "  function {} {}: {} entr{} beyond the tolerance over {} points; largest {}",
@@ -237,7 +257,9 @@ fn stage_pairs<M: OcpModel + ?Sized>(model: &M, twin: &Twin) -> Result<Vec<Stage
         let outputs = model.info(f).outputs;
         let key = stage_key(f, l.barriers);
         if outputs > 0 && !man.functions.stage.contains_key(&key) {
-            return Err(structure(format!("our {key} has {outputs} outputs and no twin")));
+            return Err(structure(format!(
+                "our {key} has {outputs} outputs and no twin"
+            )));
         }
     }
     let base = [l.nx(), l.nu(), l.np(), l.ns(), l.no()];
@@ -255,7 +277,9 @@ fn stage_pairs<M: OcpModel + ?Sized>(model: &M, twin: &Twin) -> Result<Vec<Stage
         }
         let (j, h) = (&info.jacobian, &info.hessian);
         if (j.nrows, j.ncols, h.nrows, h.ncols) != (no, n, n, n) {
-            return Err(structure(format!("{key}: our derivative patterns have the wrong sizes")));
+            return Err(structure(format!(
+                "{key}: our derivative patterns have the wrong sizes"
+            )));
         }
         for (what, p, lower) in [("Jacobian", j, false), ("Hessian", h, true)] {
             if let Some(problem) = pattern_problem(p, lower) {
@@ -421,7 +445,9 @@ pub fn check_derivatives<M: OcpModel + ?Sized>(
         comparisons: table.into_comparisons(),
     };
     if report.mismatches().next().is_some() {
-        return Err(CheckError::Derivatives(Box::new(DerivativeFailure { report })));
+        return Err(CheckError::Derivatives(Box::new(DerivativeFailure {
+            report,
+        })));
     }
     Ok(report)
 }
@@ -472,8 +498,11 @@ fn stage_check<M: OcpModel + ?Sized>(
             let (mut cv, mut cj, mut ch) = (vec![0.0; no], vec![0.0; no * n], vec![0.0; n * n]);
             t.value.eval(&args, &mut cv).map_err(fail)?;
             t.jac.eval(&args, &mut cj).map_err(fail)?;
-            t.hess.eval(&[&x, &u, &p, &s, &o, w], &mut ch).map_err(fail)?;
-            let (mut dj, mut dh, mut dj2) = (vec![0.0; no * n], vec![0.0; n * n], vec![0.0; no * n]);
+            t.hess
+                .eval(&[&x, &u, &p, &s, &o, w], &mut ch)
+                .map_err(fail)?;
+            let (mut dj, mut dh, mut dj2) =
+                (vec![0.0; no * n], vec![0.0; n * n], vec![0.0; no * n]);
             scatter(j.rows, j.cols, no, &jac, &mut dj);
             scatter(h.rows, h.cols, n, &hes, &mut dh);
             scatter(j.rows, j.cols, no, &j2, &mut dj2);
@@ -501,7 +530,16 @@ fn stage_check<M: OcpModel + ?Sized>(
             table.dense(k, "value_jacobian value", &v2, &cv, no, tol, &all, &at);
             table.dense(k, "value_jacobian jacobian", &dj2, &cj, no, tol, &all, &at);
             table.pattern(k, "jacobian pattern", &t.jac_mask, &cj, no, tol, &all, &at);
-            table.pattern(k, "hessian pattern", &t.hess_mask, &ch, n, tol, &lower, &at_w);
+            table.pattern(
+                k,
+                "hessian pattern",
+                &t.hess_mask,
+                &ch,
+                n,
+                tol,
+                &lower,
+                &at_w,
+            );
         }
     }
     Ok(())
@@ -517,7 +555,10 @@ pub(crate) struct TwinNlp {
 }
 
 impl TwinNlp {
-    pub fn load(twin: &Twin, structure: &dyn Fn(String) -> CheckError) -> Result<TwinNlp, CheckError> {
+    pub fn load(
+        twin: &Twin,
+        structure: &dyn Fn(String) -> CheckError,
+    ) -> Result<TwinNlp, CheckError> {
         let m: &Manifest = twin.manifest();
         let fns = &m.functions.nlp;
         let (n, rows, np) = (m.n, m.m, m.n_params);
@@ -551,7 +592,11 @@ pub(crate) fn check_shape<M: OcpModel>(
         return Err(structure(format!(
             "row {r} ({}) is {} in ours, {} in the twin",
             man.row_name(r),
-            if r < sh.m_eq { "an equality" } else { "an inequality" },
+            if r < sh.m_eq {
+                "an equality"
+            } else {
+                "an inequality"
+            },
             man.constraints.kinds[r]
         )));
     }
@@ -595,8 +640,16 @@ fn nlp_check<M: OcpModel + ?Sized>(
     let input = |e: ocp_runtime::InputError| setup(e.to_string());
     let (mut g, mut cg) = (vec![0.0; n], vec![0.0; n]);
     let (mut cons, mut ccons) = (vec![0.0; m], vec![0.0; m]);
-    let (mut jac, mut djac, mut cjac) = (vec![0.0; sh.jacobian.nnz()], vec![0.0; m * n], vec![0.0; m * n]);
-    let (mut hes, mut dhes, mut ches) = (vec![0.0; sh.hessian.nnz()], vec![0.0; n * n], vec![0.0; n * n]);
+    let (mut jac, mut djac, mut cjac) = (
+        vec![0.0; sh.jacobian.nnz()],
+        vec![0.0; m * n],
+        vec![0.0; m * n],
+    );
+    let (mut hes, mut dhes, mut ches) = (
+        vec![0.0; sh.hessian.nnz()],
+        vec![0.0; n * n],
+        vec![0.0; n * n],
+    );
     let mask = |rows: &[usize], cols: &[usize], nrows: usize, ncols: usize| {
         let mut mk = vec![false; nrows * ncols];
         for (&r, &c) in rows.iter().zip(cols) {
@@ -606,7 +659,10 @@ fn nlp_check<M: OcpModel + ?Sized>(
     };
     let jac_mask = mask(&sh.jacobian.rows, &sh.jacobian.cols, m, n);
     let hess_mask = mask(&sh.hessian.rows, &sh.hessian.cols, n, n);
-    let (mut lo, mut up) = (vec![0.0; sh.lower_bounded.len()], vec![0.0; sh.upper_bounded.len()]);
+    let (mut lo, mut up) = (
+        vec![0.0; sh.lower_bounded.len()],
+        vec![0.0; sh.upper_bounded.len()],
+    );
     for point in 0..check.nlp_points {
         let x_init = draw(rng, &r.x);
         let p = draw(rng, &r.p);
@@ -662,7 +718,9 @@ fn nlp_check<M: OcpModel + ?Sized>(
         c.grad_f.eval(&[&z, &pp], &mut cg).map_err(fail)?;
         c.g.eval(&[&z, &pp], &mut ccons).map_err(fail)?;
         c.jac_g.eval(&[&z, &pp], &mut cjac).map_err(fail)?;
-        c.hess_l.eval(&[&z, &pp, &[sigma], &lam], &mut ches).map_err(fail)?;
+        c.hess_l
+            .eval(&[&z, &pp, &[sigma], &lam], &mut ches)
+            .map_err(fail)?;
         let var = |j: usize| man.variable_name(j);
         let row = |i: usize| man.row_name(i);
         let at_f = |_: usize, _: usize| here(false);
@@ -675,8 +733,26 @@ fn nlp_check<M: OcpModel + ?Sized>(
         table.dense("nlp", "g", &cons, &ccons, m, tol, &all, &at_g);
         table.dense("nlp", "jac_g", &djac, &cjac, m, tol, &all, &at_jac);
         table.dense("nlp", "hess_l", &dhes, &ches, n, tol, &lower, &at_hes);
-        table.pattern("nlp", "jac_g pattern", &jac_mask, &cjac, m, tol, &all, &at_jac);
-        table.pattern("nlp", "hess_l pattern", &hess_mask, &ches, n, tol, &lower, &at_hes);
+        table.pattern(
+            "nlp",
+            "jac_g pattern",
+            &jac_mask,
+            &cjac,
+            m,
+            tol,
+            &all,
+            &at_jac,
+        );
+        table.pattern(
+            "nlp",
+            "hess_l pattern",
+            &hess_mask,
+            &ches,
+            n,
+            tol,
+            &lower,
+            &at_hes,
+        );
         // Bounds.
         nlp.bounds(&mut lo, &mut up);
         let w = table.get("nlp", "bounds");

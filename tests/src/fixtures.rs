@@ -27,7 +27,9 @@ pub struct FixtureCheck {
     /// Largest difference of any input from IPOPT's for the same solution.
     pub u_tol: f64,
     /// Largest KKT residual (with the twin's functions, CasADi's convention) of a solution that
-    /// is not IPOPT's, and of IPOPT's own solutions.
+    /// is not IPOPT's, and of IPOPT's own solutions: feasibility unscaled, stationarity and
+    /// complementarity divided by `max(1, ||grad f||_inf / 100)` (IPOPT's gradient-based
+    /// objective scaling, which the runtime's own tests use too).
     pub kkt_tol: f64,
     /// Largest relative difference of our objective and constraints from the twin's at the
     /// initial guess and at IPOPT's solution.
@@ -64,11 +66,12 @@ impl FixtureCheck {
     /// check for gradients up to 1000. A failed solve is repeated from the transcription's
     /// other starting points ([`Multistart::Failure`]), as a user who needs an answer would.
     pub fn settings() -> SqpSettings {
-        let mut s = SqpSettings::default();
-        s.tol_stationarity = 1e-7;
-        s.max_iter = 200;
-        s.multistart = Multistart::Failure;
-        s
+        SqpSettings {
+            tol_stationarity: 1e-7,
+            max_iter: 200,
+            multistart: Multistart::Failure,
+            ..SqpSettings::default()
+        }
     }
 }
 
@@ -258,17 +261,20 @@ fn read_fixtures(path: &Path, man: &Manifest) -> Result<FixtureFile, TwinError> 
             && i.s.len() == stages
             && i.s.iter().all(|s| s.len() == man.ns)
             && i.obstacles.len() == stages
-            && i.obstacles.iter().all(|k| {
-                k.len() == man.obstacles && k.iter().all(|o| o.len() == man.no)
-            })
+            && i.obstacles
+                .iter()
+                .all(|k| k.len() == man.obstacles && k.iter().all(|o| o.len() == man.no))
             && i.z.as_ref().is_none_or(|z| z.len() == man.n)
             && i.lam_g.as_ref().is_none_or(|l| l.len() == man.m)
             && i.lam_x.as_ref().is_none_or(|l| l.len() == man.n)
-            && i.u.as_ref().is_none_or(|u| {
-                u.len() == man.horizon && u.iter().all(|uk| uk.len() == man.nu)
-            });
+            && i.u
+                .as_ref()
+                .is_none_or(|u| u.len() == man.horizon && u.iter().all(|uk| uk.len() == man.nu));
         if !ok {
-            return Err(bad(format!("instance {}: a field has the wrong size", i.id)));
+            return Err(bad(format!(
+                "instance {}: a field has the wrong size",
+                i.id
+            )));
         }
         if i.success && (i.z.is_none() || i.u.is_none() || i.lam_g.is_none() || i.lam_x.is_none()) {
             return Err(bad(format!("instance {}: solved without a solution", i.id)));
@@ -277,12 +283,20 @@ fn read_fixtures(path: &Path, man: &Manifest) -> Result<FixtureFile, TwinError> 
     Ok(fx)
 }
 
-/// KKT residuals at a point, each an infinity norm, in CasADi's convention.
+/// KKT residuals at a point, each an infinity norm, in CasADi's convention; the residuals
+/// of the multipliers are divided by IPOPT's gradient-based objective scale.
 #[derive(Clone, Copy, Debug, Default)]
 struct Kkt {
+    /// `s = max(1, ||grad f||_inf / 100)`: scaling the objective by `1 / s` (as IPOPT and the
+    /// runtime do) scales the gradient and every multiplier alike.
+    scale: f64,
+    /// `||grad f + J' lam_g + lam_x||_inf / s`.
     stationarity: f64,
+    /// Largest `|c_eq|`, `max(0, -c_ineq)` and bound violation (unscaled).
     feasibility: f64,
+    /// Largest `|lam_g_i c_i|` over inequality rows and `|lam_x_i (z_i - bound_i)|`, over `s`.
     complementarity: f64,
+    /// Largest multiplier of the wrong sign, over `s`.
     dual_sign: f64,
 }
 
@@ -299,8 +313,9 @@ impl fmt::Display for Kkt {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "stationarity {:.2e}, feasibility {:.2e}, complementarity {:.2e}, dual sign {:.2e}",
-            self.stationarity, self.feasibility, self.complementarity, self.dual_sign
+            "stationarity {:.2e}, feasibility {:.2e}, complementarity {:.2e}, dual sign {:.2e} \
+             (multiplier residuals over the objective scale {:.3})",
+            self.stationarity, self.feasibility, self.complementarity, self.dual_sign, self.scale
         )
     }
 }
@@ -329,12 +344,21 @@ impl Judge<'_> {
     /// KKT residuals at `z` with multipliers `lam_g`, `lam_x` (CasADi's signs: `grad f +
     /// J' lam_g + lam_x = 0`, `lam_g <= 0` on active `c >= 0` rows, `lam_x <= 0` at an active
     /// lower bound and `>= 0` at an active upper one); `p` gives the bounds.
-    fn kkt(&mut self, z: &[f64], pp: &[f64], p: &[f64], lam_g: &[f64], lam_x: &[f64]) -> Result<Kkt, TwinError> {
+    fn kkt(
+        &mut self,
+        z: &[f64],
+        pp: &[f64],
+        p: &[f64],
+        lam_g: &[f64],
+        lam_x: &[f64],
+    ) -> Result<Kkt, TwinError> {
         let (n, m) = (self.man.n, self.man.m);
         self.c.grad_f.eval(&[z, pp], &mut self.grad)?;
         self.c.g.eval(&[z, pp], &mut self.g)?;
         self.c.jac_g.eval(&[z, pp], &mut self.jac)?;
         let mut k = Kkt::default();
+        let grad_max = self.grad.iter().fold(0.0f64, |a, g| a.max(g.abs()));
+        k.scale = (grad_max / 100.0).max(1.0);
         for j in 0..n {
             let col = &self.jac[j * m..(j + 1) * m];
             let jt: f64 = col.iter().zip(lam_g).map(|(a, l)| a * l).sum();
@@ -370,7 +394,10 @@ impl Judge<'_> {
                 _ => k.dual_sign = k.dual_sign.max(l.abs()),
             }
         }
-        if k.stationarity.is_nan() || k.feasibility.is_nan() {
+        k.stationarity /= k.scale;
+        k.complementarity /= k.scale;
+        k.dual_sign /= k.scale;
+        if k.stationarity.is_nan() || k.feasibility.is_nan() || k.scale.is_nan() {
             k.stationarity = f64::INFINITY;
         }
         Ok(k)
@@ -496,7 +523,11 @@ pub fn check_fixtures<M: OcpModel + Sync + ?Sized>(
         if o.restarted {
             rep.restarted += 1;
         }
-        rep.failures.extend(o.other_failures.into_iter().map(|what| InstanceFailure { id: o.id, what }));
+        rep.failures.extend(
+            o.other_failures
+                .into_iter()
+                .map(|what| InstanceFailure { id: o.id, what }),
+        );
         let known = check.known_gaps.contains(&o.id);
         match o.verdict {
             Verdict::Agreed(du) => {
@@ -570,7 +601,12 @@ fn eval_error<M: OcpModel>(
 }
 
 /// Our KKT residuals in CasADi's convention: `lam_g = -lambda`, `lam_x = mu_upper - mu_lower`.
-fn our_kkt<M: OcpModel>(s: &OcpSolver<M>, judge: &mut Judge<'_>, pp: &[f64], p: &[f64]) -> Result<Kkt, TwinError> {
+fn our_kkt<M: OcpModel>(
+    s: &OcpSolver<M>,
+    judge: &mut Judge<'_>,
+    pp: &[f64],
+    p: &[f64],
+) -> Result<Kkt, TwinError> {
     let lam_g: Vec<f64> = s.multipliers().iter().map(|l| -l).collect();
     let lam_x: Vec<f64> = (s.upper_bound_multipliers().iter())
         .zip(s.lower_bound_multipliers())
@@ -591,7 +627,8 @@ fn describe(inst: &Instance, r: &SolveResult) -> String {
         r.elastic_iterations,
         r.restarts,
         r.objective,
-        inst.objective.map_or("none".to_string(), |f| format!("{f:e}")),
+        inst.objective
+            .map_or("none".to_string(), |f| format!("{f:e}")),
     )
 }
 
@@ -612,10 +649,12 @@ fn solve_one<M: OcpModel + ?Sized>(
         model: name.to_string(),
         reason: e.to_string(),
     })?;
-    s.set_initial_state(&inst.x_init).map_err(|e| input("initial state", e))?;
+    s.set_initial_state(&inst.x_init)
+        .map_err(|e| input("initial state", e))?;
     s.set_params(&inst.p).map_err(|e| input("parameters", e))?;
     for (k, sk) in inst.s.iter().enumerate() {
-        s.set_stage_params(k, sk).map_err(|e| input("stage parameters", e))?;
+        s.set_stage_params(k, sk)
+            .map_err(|e| input("stage parameters", e))?;
     }
     for (k, stage) in inst.obstacles.iter().enumerate() {
         for (i, o) in stage.iter().enumerate() {
@@ -655,7 +694,8 @@ fn solve_one<M: OcpModel + ?Sized>(
             ));
         }
     }
-    s.set_warm_start(&z0, None).map_err(|e| input("initial guess", e))?;
+    s.set_warm_start(&z0, None)
+        .map_err(|e| input("initial guess", e))?;
     let r = s.solve();
     out.restarted = r.restarts > 0 && r.status == SolveStatus::Solved;
     let kkt_tol = check.kkt_tol;
@@ -664,7 +704,10 @@ fn solve_one<M: OcpModel + ?Sized>(
             let u = inst.u.as_deref().unwrap_or_default();
             if r.status != SolveStatus::Solved {
                 let k = our_kkt(&s, judge, &pp, &inst.p)?;
-                Verdict::Failed(format!("{}; CasADi KKT at our point: {k}", describe(inst, &r)))
+                Verdict::Failed(format!(
+                    "{}; CasADi KKT at our point: {k}",
+                    describe(inst, &r)
+                ))
             } else {
                 let mut du = 0.0f64;
                 for (k, uk) in u.iter().enumerate() {

@@ -57,7 +57,9 @@ mod manifest;
 mod twin;
 mod util;
 
-pub use derivatives::{check_derivatives, Comparison, DerivativeCheck, DerivativeFailure, DerivativeReport};
+pub use derivatives::{
+    check_derivatives, Comparison, DerivativeCheck, DerivativeFailure, DerivativeReport,
+};
 pub use error::{CheckError, TwinError};
 pub use fixtures::{check_fixtures, FixtureCheck, FixtureReport, InstanceFailure};
 pub use manifest::CheckRanges;
@@ -87,12 +89,9 @@ pub fn check_export<M: OcpModel + ?Sized>(model: &M, twin: &Twin) -> Result<(), 
                 (x, y) => break (x.unwrap_or("<end>"), y.unwrap_or("<end>")),
             }
         };
-        let short = |s: &str| {
-            let s = s.trim();
-            match s.char_indices().nth(120) {
-                Some((i, _)) => format!("{}...", &s[..i]),
-                None => s.to_string(),
-            }
+        let short = |s: &str| match s.char_indices().nth(120) {
+            Some((i, _)) => format!("{}...", &s[..i]),
+            None => s.to_string(),
         };
         return Err(CheckError::Stale {
             dir: twin.dir().to_path_buf(),

@@ -90,7 +90,9 @@ impl BoundValue {
     pub fn value(&self, p: &[f64]) -> f64 {
         match self {
             BoundValue::Const { value } => *value,
-            BoundValue::Param { index, scale, .. } => scale * p.get(*index).copied().unwrap_or(f64::NAN),
+            BoundValue::Param { index, scale, .. } => {
+                scale * p.get(*index).copied().unwrap_or(f64::NAN)
+            }
         }
     }
 }
@@ -196,8 +198,16 @@ impl Manifest {
             ("check_ranges.p", self.check_ranges.p.len(), self.np),
             ("check_ranges.s", self.check_ranges.s.len(), self.ns),
             ("check_ranges.o", self.check_ranges.o.len(), self.no),
-            ("variable_bounds.lower", self.variable_bounds.lower.len(), self.n),
-            ("variable_bounds.upper", self.variable_bounds.upper.len(), self.n),
+            (
+                "variable_bounds.lower",
+                self.variable_bounds.lower.len(),
+                self.n,
+            ),
+            (
+                "variable_bounds.upper",
+                self.variable_bounds.upper.len(),
+                self.n,
+            ),
             ("constraints.kinds", self.constraints.kinds.len(), self.m),
         ];
         for (what, got, want) in lists {
@@ -276,8 +286,15 @@ impl Manifest {
                 }
             }
         }
-        if let Some(k) = self.constraints.kinds.iter().find(|k| *k != "eq" && *k != "ineq") {
-            return Err(format!("constraint kind {k:?} (expected \"eq\" or \"ineq\")"));
+        if let Some(k) = self
+            .constraints
+            .kinds
+            .iter()
+            .find(|k| *k != "eq" && *k != "ineq")
+        {
+            return Err(format!(
+                "constraint kind {k:?} (expected \"eq\" or \"ineq\")"
+            ));
         }
         Ok(())
     }

@@ -251,7 +251,9 @@ impl Function {
                 .map_err(|e| get_err(sym("_n_out"), e))?;
             let (n_in, n_out) = (n_in(), n_out());
             if !(0..=1024).contains(&n_in) || n_out != 1 {
-                return Err(bad(format!("{n_in} inputs and {n_out} outputs (expected one output)")));
+                return Err(bad(format!(
+                    "{n_in} inputs and {n_out} outputs (expected one output)"
+                )));
             }
             let mut sz = [0i64; 4];
             let [a, r, i, w] = &mut sz;
@@ -279,7 +281,14 @@ impl Function {
                 res: vec![std::ptr::null_mut(); (sz[1] as usize).max(1)],
                 iw: vec![0; sz[2] as usize],
                 w: vec![0.0; sz[3] as usize],
-                nonzeros: vec![0.0; if output.ccs.is_some() { output.nnz() } else { 0 }],
+                nonzeros: vec![
+                    0.0;
+                    if output.ccs.is_some() {
+                        output.nnz()
+                    } else {
+                        0
+                    }
+                ],
                 inputs,
                 output,
             })
@@ -339,7 +348,10 @@ impl Function {
         }
         let dense = self.output.nrow * self.output.ncol;
         if out.len() != dense {
-            return Err(call(format!("output has {} values, not {dense}", out.len())));
+            return Err(call(format!(
+                "output has {} values, not {dense}",
+                out.len()
+            )));
         }
         for (slot, a) in self.arg.iter_mut().zip(args) {
             // An empty input is passed as null, which CasADi reads as zeros.
@@ -477,9 +489,7 @@ fn cache_dir(options: &TwinOptions) -> PathBuf {
             .find(|d| d.join("CACHEDIR.TAG").is_file())
             .map(Path::to_path_buf)
     });
-    target
-        .unwrap_or_else(std::env::temp_dir)
-        .join("ocp-twins")
+    target.unwrap_or_else(std::env::temp_dir).join("ocp-twins")
 }
 
 /// FNV-1a, 64 bits: a stable content hash for the cache's file names.

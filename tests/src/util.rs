@@ -42,7 +42,13 @@ pub(crate) fn rel_err(a: f64, b: f64) -> f64 {
 }
 
 /// Scatters the values of a pattern into a dense column-major `nrows x ncols` matrix.
-pub(crate) fn scatter(rows: &[usize], cols: &[usize], nrows: usize, values: &[f64], dense: &mut [f64]) {
+pub(crate) fn scatter(
+    rows: &[usize],
+    cols: &[usize],
+    nrows: usize,
+    values: &[f64],
+    dense: &mut [f64],
+) {
     dense.fill(0.0);
     for ((&r, &c), &v) in rows.iter().zip(cols).zip(values) {
         dense[c * nrows + r] = v;

@@ -43,7 +43,9 @@ struct Run {
 impl Visit for Run {
     type Out = Result<FixtureReport, CheckError>;
     fn visit<M: OcpModel + Default + Send + Sync + 'static>(self, name: &str) -> Self::Out {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../codegen/twins").join(name);
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../codegen/twins")
+            .join(name);
         let twin = Twin::open(dir)?;
         let check = FixtureCheck {
             known_gaps: self.gaps,
@@ -81,8 +83,14 @@ fn main() {
     }
     let total: usize = reports.iter().map(|r| r.instances).sum();
     let known: usize = reports.iter().map(|r| r.known_gaps.len()).sum();
-    println!("{total} instances; known gaps (listed in tests/tests/data/known_sqp_gaps.txt): {known}");
-    println!("fixtures: {} passed, {} failed", MODELS.len() - failed.len(), failed.len());
+    println!(
+        "{total} instances; known gaps (listed in tests/tests/data/known_sqp_gaps.txt): {known}"
+    );
+    println!(
+        "fixtures: {} passed, {} failed",
+        MODELS.len() - failed.len(),
+        failed.len()
+    );
     if !failed.is_empty() {
         eprintln!("models that failed: {}", failed.join(", "));
         std::process::exit(1);

@@ -3,11 +3,12 @@
     python codegen/bench_ipopt.py INSTANCES.json -o OUT.json [--spec di_ours] [--repeat 3]
                                   [--limit 100] [--ipopt KEY=VALUE ...]
 
-INSTANCES.json is either a fixture file of codegen/fixtures/ (an object with "spec" and
+INSTANCES.json is either a fixture file of codegen/twins/<model>/ (an object with "model" and
 "instances") or a plain list of instances (then --spec is required, unless every instance has a
-"spec" field). Each instance has the fixture fields
+"spec" field). A spec is the name of an export in codegen/exports/. Each instance has the
+fixture fields
     x_init (nx), p (np list, or a name -> value dict; "p_named" is read when "p" is absent),
-    obstacles ((N+1) x M x [ox, oy, orad])
+    s ((N+1) x ns stage parameters; zeros when absent), obstacles ((N+1) x M x no)
 and, optionally, a warm start: "z_warm", "lam_g_warm", "lam_x_warm", falling back to "z",
 "lam_g", "lam_x" (the fixture fields, i.e. the optimum itself).
 
@@ -29,8 +30,10 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import generate as G  # noqa: E402
-import specs as S  # noqa: E402
+import fixtures as F  # noqa: E402
+import twin  # noqa: E402
+
+EXPORTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "exports")
 
 
 def parse_value(v):
@@ -42,14 +45,20 @@ def parse_value(v):
     return v
 
 
-def param_vector(spec, inst):
+def model_nlp(name):
+    """The twin NLP of export `name`."""
+    return twin.Nlp(twin.load(os.path.join(EXPORTS, name + ".json")))
+
+
+def param_vector(nlp, inst):
+    names = [q["name"] for q in nlp.export["params"]]
     p = inst.get("p")
     if p is None:
         p = inst["p_named"]
     if isinstance(p, dict):
-        p = [float(p[k]) for k in spec.param_names]
-    if len(p) != spec.np:
-        raise ValueError(f"p has {len(p)} entries, {spec.name} needs {spec.np}")
+        p = [float(p[k]) for k in names]
+    if len(p) != len(names):
+        raise ValueError(f"p has {len(p)} entries, {nlp.L.name} needs {len(names)}")
     return [float(v) for v in p]
 
 
@@ -61,7 +70,7 @@ def warm_start(inst):
 
 
 def one_solve(solver, inst, repeat, z0=None, lam_g0=None, lam_x0=None):
-    spec = solver.spec
+    L = solver.nlp.L
     times = []
     for _ in range(repeat):
         _, _, sol, st = solver.solve(inst, z0=z0, lam_g0=lam_g0, lam_x0=lam_x0)
@@ -73,7 +82,7 @@ def one_solve(solver, inst, repeat, z0=None, lam_g0=None, lam_x0=None):
         "iterations": int(st["iter_count"]),
         "status": st["return_status"],
         "success": bool(st["success"]),
-        "u0": z[spec.u_off(0):spec.u_off(0) + spec.nu].tolist(),
+        "u0": z[L.u_off(0):L.u_off(0) + L.nu].tolist(),
         "objective": float(sol["f"]),
     }
 
@@ -102,7 +111,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("input")
     ap.add_argument("-o", "--output", required=True)
-    ap.add_argument("--spec", choices=S.SPEC_NAMES)
+    ap.add_argument("--spec", choices=sorted(f[:-5] for f in os.listdir(EXPORTS)
+                                             if f.endswith(".json")))
     ap.add_argument("--repeat", type=int, default=1, help="solves per instance (median time)")
     ap.add_argument("--limit", type=int, default=None, help="first LIMIT instances only")
     ap.add_argument("--no-warm", action="store_true", help="cold solves only")
@@ -114,7 +124,7 @@ def main():
         data = json.load(fh)
     if isinstance(data, dict):
         instances = data["instances"]
-        spec_name = args.spec or data.get("spec")
+        spec_name = args.spec or data.get("model")
     else:
         instances = data
         spec_name = args.spec
@@ -127,6 +137,7 @@ def main():
         extra[k if "." in k else "ipopt." + k] = parse_value(v)
 
     solvers = {}
+    nlps = {}
 
     def get(name, warm):
         key = (name, warm)
@@ -134,7 +145,7 @@ def main():
             opts = dict(extra)
             if warm:
                 opts["ipopt.warm_start_init_point"] = "yes"
-            solvers[key] = G.Solver(S.Spec(name), opts)
+            solvers[key] = F.Solver(nlps[name], opts)
         return solvers[key]
 
     rows = []
@@ -142,9 +153,12 @@ def main():
         name = inst.get("spec", spec_name)
         if name is None:
             raise SystemExit("no spec given: use --spec")
-        spec = S.Spec(name)
+        if name not in nlps:
+            nlps[name] = model_nlp(name)
+        nlp = nlps[name]
         case = dict(inst)
-        case["p"] = param_vector(spec, inst)
+        case["p"] = param_vector(nlp, inst)
+        case.setdefault("s", [[0.0] * nlp.L.ns for _ in range(nlp.L.N + 1)])
         row = {"index": idx, "id": inst.get("id", idx), "spec": name}
         row["cold"] = one_solve(get(name, False), case, args.repeat)
         z, lam_g, lam_x = warm_start(inst)
@@ -157,7 +171,7 @@ def main():
 
     out = {
         "input": os.path.abspath(args.input),
-        "ipopt_options": {k: v for k, v in {**G.IPOPT_OPTIONS, **extra}.items()},
+        "ipopt_options": {k: v for k, v in {**F.IPOPT_OPTIONS, **extra}.items()},
         "warm_options": {"ipopt.warm_start_init_point": "yes"},
         "repeat": args.repeat,
         "summary": {"cold": summary(rows, "cold"), "warm": summary(rows, "warm")},

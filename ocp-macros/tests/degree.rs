@@ -3,12 +3,14 @@
 mod specs;
 
 use ocp::model::{OcpModel, SafetyKind, Scalar, SlackNorm};
-use specs::{DiEuler, DiOurs, Everything, Uni};
+use problems::double_integrator::DiOurs;
+use problems::unicycle::UniOurs;
+use specs::{DiEuler, EverySafetyLine, Everything, SoftL2DegreeOverride};
 
 #[test]
 fn relative_degrees() {
     // Unicycle: v enters px+ directly. Exact DI: ax enters px+ through 0.5 dt^2.
-    assert_eq!(Uni.layout().barrier_degrees, &[1]);
+    assert_eq!(UniOurs.layout().barrier_degrees, &[1]);
     assert_eq!(DiOurs.layout().barrier_degrees, &[1]);
     // Forward-Euler DI: ax reaches vx after one step and px only after two.
     assert_eq!(DiEuler.layout().barrier_degrees, &[2]);
@@ -17,9 +19,14 @@ fn relative_degrees() {
 
 #[test]
 fn safety_lines_and_degree_override() {
-    let l = Uni.layout();
+    let l = SoftL2DegreeOverride.layout();
     assert_eq!(l.safety.len(), 2);
-    let (gamma, alpha, eta) = (Uni::PARAM_GAMMA, Uni::PARAM_ALPHA, Uni::PARAM_ETA);
+    assert_eq!(l.barrier_degrees, &[1]);
+    let (gamma, alpha, eta) = (
+        SoftL2DegreeOverride::PARAM_GAMMA,
+        SoftL2DegreeOverride::PARAM_ALPHA,
+        SoftL2DegreeOverride::PARAM_ETA,
+    );
     assert_eq!(
         l.safety[0].kind,
         SafetyKind::SoftDcbf {
@@ -45,7 +52,7 @@ fn safety_lines_and_degree_override() {
             degree: 2
         }
     );
-    let d = DiOurs.layout();
+    let d = EverySafetyLine.layout();
     let kinds: Vec<_> = d.safety.iter().map(|s| s.kind).collect();
     assert!(matches!(kinds[0], SafetyKind::Distance));
     assert!(matches!(kinds[3], SafetyKind::Gcbf { degree: 1, .. }));
@@ -113,14 +120,15 @@ fn layout_declarations() {
             scale: 2.5
         })
     );
-    let di = DiOurs.layout();
+    let di = EverySafetyLine.layout();
     assert_eq!(
         di.state_bounds[0].upper,
         Some(Scalar::Param {
-            index: 7,
+            index: EverySafetyLine::PARAM_V_MAX,
             scale: 1.0
         })
     );
+    assert_eq!(EverySafetyLine.info(StageFn::StatePath).outputs, 1);
     let eu = DiEuler.layout();
     assert_eq!(
         eu.input_bounds[1].lower,

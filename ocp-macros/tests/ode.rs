@@ -13,7 +13,8 @@ use ocp::model::{OcpModel, StageArgs, StageFn};
 use ocp::{OcpSolver, SqpSettings};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
-use specs::{DiEuler, DiOurs};
+use problems::double_integrator::DiOurs;
+use specs::DiEuler;
 use std::f64::consts::PI;
 
 ocp::ocp! {

@@ -8,7 +8,9 @@ use common::{check_fn, uniform, Oracle, Point, H};
 use num_dual::DualNum;
 use ocp::model::{OcpModel, StageArgs, StageFn};
 use rand::rngs::StdRng;
-use specs::{DiEuler, DiOurs, Everything, Uni};
+use problems::double_integrator::DiOurs;
+use problems::unicycle::UniOurs;
+use specs::{DiEuler, Everything};
 
 const POINTS: usize = 1000;
 
@@ -148,7 +150,7 @@ fn unicycle() {
         o: [uniform(rng, 2, -4.0, 4.0), uniform(rng, 1, 0.1, 0.5)].concat(),
     };
     run(
-        &Uni,
+        &UniOurs,
         &[
             (StageFn::Dynamics, uni_dynamics),
             (StageFn::StageCost, uni_cost),

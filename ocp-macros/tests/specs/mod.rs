@@ -1,28 +1,27 @@
-//! The specs shared by the integration tests.
+//! The test models shared by the integration tests: each exercises declarations that the
+//! models of `problems` (the paper's specs and the examples) do not combine. Tests that need a
+//! real model use `problems`' own.
 
 #![allow(dead_code)]
 
 ocp::ocp! {
-    /// Double integrator, exact discretisation, SCMPC-CBF with D-GCBF.
-    pub struct DiOurs;
-    horizon = 10;
-    states { px, py, vx, vy }
-    inputs { ax, ay }
-    params { dt, gx, gy, w_pos, w_u, w_term, r_robot, v_max, a_max, gamma, eta, alpha }
-    stage_params { }
-    obstacles[5] { ox, oy, orad }
+    /// One barrier under all four safety lines, a state bound and a path row that reads states
+    /// only.
+    pub struct EverySafetyLine;
+    horizon = 4;
+    states { p, v }
+    inputs { a }
+    params { dt, v_max, gamma, eta, alpha }
+    obstacles[2] { c }
     dynamics {
-        let h2 = 0.5 * dt * dt;
-        px = px + dt * vx + h2 * ax;
-        py = py + dt * vy + h2 * ay;
-        vx = vx + dt * ax;
-        vy = vy + dt * ay;
+        p = p + dt * v + 0.5 * dt * dt * a;
+        v = v + dt * a;
     }
-    stage_cost { w_pos * ((px - gx).powi(2) + (py - gy).powi(2)) + w_u * (ax * ax + ay * ay) }
-    terminal_cost { w_term * ((px - gx).powi(2) + (py - gy).powi(2)) }
-    bounds { ax: -a_max..=a_max, ay: -a_max..=a_max, vx: ..=v_max }
-    path { vx * vx + vy * vy <= v_max * v_max; }
-    barrier h { (px - ox).hypot(py - oy) - (r_robot + orad) }
+    stage_cost { p * p + a * a }
+    terminal_cost { p * p }
+    bounds { a: -1.0..=1.0, v: ..=v_max }
+    path { v * v <= v_max * v_max; }
+    barrier h { p - c }
     distance(h);
     dcbf(h, gamma);
     soft_dcbf(h, gamma, alpha);
@@ -51,22 +50,17 @@ ocp::ocp! {
 }
 
 ocp::ocp! {
-    /// Unicycle, forward Euler, SCMPC-CBF with D-GCBF.
-    pub struct Uni;
-    horizon = 10;
-    states { px, py, theta }
-    inputs { v, omega }
-    params { dt, gx, gy, w_pos, w_u, w_term, r_robot, v_min, v_max, w_max, gamma, eta, alpha }
-    obstacles[5] { ox, oy, orad }
-    dynamics {
-        px = px + dt * v * theta.cos();
-        py = py + dt * v * theta.sin();
-        theta = theta + dt * omega;
-    }
-    stage_cost { w_pos * ((px - gx).powi(2) + (py - gy).powi(2)) + w_u * (v * v + omega * omega) }
-    terminal_cost { w_term * ((px - gx).powi(2) + (py - gy).powi(2)) }
-    bounds { v: v_min..=v_max, omega: -w_max..=w_max }
-    barrier h { ((px - ox).powi(2) + (py - oy).powi(2)).sqrt() - (r_robot + orad) }
+    /// A squared-L2 softened D-CBF and a D-GCBF whose degree 2 overrides the derived 1.
+    pub struct SoftL2DegreeOverride;
+    horizon = 3;
+    states { p }
+    inputs { a }
+    params { dt, gamma, eta, alpha }
+    obstacles[1] { c }
+    dynamics { p = p + dt * a; }
+    stage_cost { a * a }
+    terminal_cost { p * p }
+    barrier h { p - c }
     soft_dcbf(h, gamma, alpha, norm = l2sq);
     gcbf(h, eta, degree = 2);
 }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates codegen/generated/ (C code, manifest) and codegen/fixtures/ (IPOPT fixtures).
+# Regenerates codegen/twins/<model>/ (C code, manifest, IPOPT fixtures) from codegen/exports/.
 # Usage, from anywhere: bash codegen/regenerate.sh [extra arguments for generate.py]
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -9,5 +9,5 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/pip" install --quiet --disable-pip-version-check -r "$HERE/requirements.txt"
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
-cd "$HERE/.."
-"$VENV/bin/python" codegen/generate.py "$@"
+# Relative paths in the arguments are the caller's: generate.py finds its own files itself.
+"$VENV/bin/python" "$HERE/generate.py" "$@"

@@ -2,8 +2,8 @@
 
 `load(path)` reads and checks an export; `stage_functions(export)` rebuilds every stage
 function in SX from its DAG, node by node, and returns its value, dense Jacobian and dense
-weighted Hessian as `casadi.Function`s with inputs `x, u, p, s, o` (and `w` for the Hessian),
-the same conventions as the hand-written twins of `specs.py` (plus the stage parameters `s`).
+weighted Hessian as `casadi.Function`s with inputs `x, u, p, s, o` (and `w` for the Hessian);
+`Nlp(export)` transcribes the whole NLP as ocp-runtime does (codegen/README.md "The twin NLP").
 """
 
 import json

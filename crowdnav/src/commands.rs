@@ -298,13 +298,20 @@ fn compare_cmd(a: &CompareArgs) -> Result<(), CliError> {
             names.join(", ")
         )));
     }
-    print!("{}", crate::paired::format_pairs(&cmp));
-    println!(
-        "cases: those both rows ran; A only / B only: cases one row won and the other did not; \
-         p: two-sided exact McNemar test"
+    let text = format!(
+        "{}{}\n\nOn the cases both rows succeeded in:\n{}{}\n",
+        crate::paired::format_pairs(&cmp),
+        SUCCESS_LEGEND,
+        crate::paired_metrics::format_metric_pairs(&cmp),
+        crate::paired_metrics::METRIC_LEGEND
     );
-    Ok(())
+    crate::stdout::print(&text)
+        .map_err(|e| CliError::failure(format!("cannot write to standard output: {e}")))
 }
+
+/// What the columns of the success table of `compare` mean.
+const SUCCESS_LEGEND: &str = "cases: those both rows ran; A only / B only: cases one row won and \
+     the other did not; p: two-sided exact McNemar test";
 
 /// The gamma a single-controller command uses: the given one where the controller has a
 /// gamma (0.10 when absent), none otherwise.

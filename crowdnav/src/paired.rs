@@ -5,9 +5,11 @@
 //! that both win or both lose says nothing about which is better. Only the discordant cases
 //! count. Under the hypothesis that both controllers are equally good, each discordant case
 //! is won by either with probability 1/2, and the two-sided p-value is that of the observed
-//! split under Binomial(b + c, 1/2).
+//! split under Binomial(b + c, 1/2). The rows' metrics on the cases both won are compared in
+//! [`crate::paired_metrics`].
 
 use crate::episode::EpisodeOutcome;
+use crate::paired_metrics::CaseMetrics;
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 
@@ -38,13 +40,15 @@ impl RowKey {
     }
 }
 
-/// The successes of one row, by case.
+/// The successes of one row, by case, and the metrics of each case.
 #[derive(Clone, Debug)]
 pub struct RowOutcomes {
     /// Which row.
     pub key: RowKey,
     /// Case index -> the episode was a success.
     pub success: BTreeMap<u32, bool>,
+    /// Case index -> the metrics its record holds.
+    pub metrics: BTreeMap<u32, CaseMetrics>,
 }
 
 /// The paired comparison of row `a` against row `b` on the cases both ran.
@@ -152,6 +156,8 @@ struct Line {
     gamma: Option<f64>,
     case: u32,
     outcome: String,
+    #[serde(flatten)]
+    metrics: CaseMetrics,
 }
 
 /// serde_json's message without its own "at line L column C", which counts within one line.
@@ -200,6 +206,7 @@ pub fn read_rows(text: &str) -> Result<Vec<RowOutcomes>, ReadError> {
                     gamma: rec.gamma,
                 },
                 success: BTreeMap::new(),
+                metrics: BTreeMap::new(),
             });
             rows.len() - 1
         });
@@ -211,6 +218,7 @@ pub fn read_rows(text: &str) -> Result<Vec<RowOutcomes>, ReadError> {
                 case: rec.case,
             });
         }
+        row.metrics.insert(rec.case, rec.metrics);
     }
     if rows.is_empty() {
         return Err(ReadError::Empty);

@@ -615,6 +615,56 @@ fn compare_counts_the_cases_only_one_row_won() {
     let want = (2.0 * tail).min(1.0);
     let p: f64 = fields[7].parse().expect("p");
     assert!((p - want).abs() <= 5e-4 + 1e-12, "{row}: want p {want}");
+
+    // The metrics are compared on the cases both rows won, counted here from the records.
+    let both = (0..12u64)
+        .filter(|&c| won[&("MPC-DC".to_string(), Some(c))] && won[&("ORCA".to_string(), Some(c))])
+        .count();
+    let (_, metrics) = stdout
+        .split_once("On the cases both rows succeeded in:")
+        .unwrap_or_else(|| panic!("no metrics table: {stdout}"));
+    let time = metrics
+        .lines()
+        .find(|l| l.starts_with("MPC-DC") && l.contains("T (s)"))
+        .unwrap_or_else(|| panic!("no time line: {metrics}"));
+    let fields: Vec<&str> = time.split_whitespace().collect();
+    // A, B, "T", "(s)", cases, A<B, A>B, median d, p
+    assert_eq!(
+        (fields[1], fields[4]),
+        ("ORCA", both.to_string().as_str()),
+        "{time}"
+    );
+}
+
+#[test]
+fn compare_ends_quietly_when_its_reader_stops() {
+    // Enough pairs that the output outgrows a pipe's buffer, so the writer meets the closed
+    // pipe whenever the reader closes it.
+    let dir = scratch("compare-pipe");
+    let mut text = String::new();
+    for i in 1..=300 {
+        for c in ["Ours", "SCMPC-CBF"] {
+            text.push_str(&format!(
+                "{{\"controller\":\"{c}\",\"gamma\":{},\"case\":0,\"outcome\":\"success\",\"time\":{i}}}\n",
+                i as f64 / 1000.0
+            ));
+        }
+    }
+    let path = dir.join("cases.jsonl");
+    std::fs::write(&path, text).expect("write");
+    let full = crowdnav_ok(&["compare", path.to_str().expect("utf-8")]);
+    assert!(full.stdout.len() > 1 << 17, "{} bytes", full.stdout.len());
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_crowdnav"))
+        .args(["compare", path.to_str().expect("utf-8")])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("waits");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.is_empty(), "{stderr}");
 }
 
 #[test]

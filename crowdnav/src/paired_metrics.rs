@@ -95,6 +95,22 @@ pub struct MetricPaired {
     pub test: SignedRank,
 }
 
+/// Relative size below which a difference is round-off and counts as zero: `|a - b| <=
+/// ROUND_OFF * max(|a|, |b|)`. Two controllers that drive the same episode up to their
+/// arithmetic (Ours where its D-GCBF never binds, and SCMPC-CBF) differ in their metrics by
+/// 1e-16 of their size and upward, more the longer the episode amplifies them.
+pub const ROUND_OFF: f64 = 1e-9;
+
+/// `a - b`, or zero where it is [`ROUND_OFF`].
+pub fn difference(a: f64, b: f64) -> f64 {
+    let d = a - b;
+    if d.abs() <= ROUND_OFF * a.abs().max(b.abs()) {
+        0.0
+    } else {
+        d
+    }
+}
+
 /// The differences `a - b` of `metric` on the cases both rows succeeded in, in case order.
 pub fn differences(a: &RowOutcomes, b: &RowOutcomes, metric: Metric) -> Vec<f64> {
     let mut d = Vec::new();
@@ -104,7 +120,7 @@ pub fn differences(a: &RowOutcomes, b: &RowOutcomes, metric: Metric) -> Vec<f64>
         }
         let value = |r: &RowOutcomes| r.metrics.get(case).and_then(|m| metric.of(m));
         if let (Some(x), Some(y)) = (value(a), value(b)) {
-            d.push(x - y);
+            d.push(difference(x, y));
         }
     }
     d
@@ -170,10 +186,11 @@ pub fn format_metric_pairs(cmp: &Comparison<'_>) -> String {
 }
 
 /// What the columns of [`format_metric_pairs`] mean.
-pub const METRIC_LEGEND: &str = "cases: those both rows succeeded in; d = A - B on each; \
-     A<B / A>B: cases where A's value is smaller / larger; median d: over all those cases; \
-     p: two-sided Wilcoxon signed-rank test (zero differences dropped, exact up to 50 nonzero \
-     ones, normal approximation with tie correction above)";
+pub const METRIC_LEGEND: &str = "cases: those both rows succeeded in; d = A - B on each, zero \
+     within 1e-9 of the values (round-off); A<B / A>B: cases where A's value is smaller / \
+     larger; median d: over all those cases; p: two-sided Wilcoxon signed-rank test (zero \
+     differences dropped, exact up to 50 nonzero ones, normal approximation with tie \
+     correction above)";
 
 #[cfg(test)]
 mod tests {
@@ -215,6 +232,15 @@ mod tests {
         // Path lengths are equal: every difference is zero, p = 1.
         let p = compare_metric(a, b, Metric::PathLength);
         assert_eq!((p.cases, p.median, p.test.p_value()), (2, Some(0.0), 1.0));
+    }
+
+    #[test]
+    fn round_off_is_no_difference() {
+        assert_eq!(difference(8.0 + 1e-11, 8.0), 0.0);
+        assert_eq!(difference(0.3, 0.3 - 1e-16), 0.0);
+        assert_eq!(difference(0.0, 0.0), 0.0);
+        assert_eq!(difference(8.0 + 1e-6, 8.0), 8.0 + 1e-6 - 8.0);
+        assert_eq!(difference(1e-12, 0.0), 1e-12);
     }
 
     #[test]

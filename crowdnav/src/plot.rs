@@ -16,14 +16,16 @@ pub fn row_title(row: &Row) -> String {
     }
 }
 
-/// The scene of case `case` (radii and goal), from a fresh environment.
+/// The scene of case `case` (radii and goal), from a fresh environment. The drawn square
+/// reaches 1.5 m beyond the circle of the robot's start and goal, and at least 5.5 m from
+/// the centre (CrowdNav's circle of 4 m, and the square crossing's 10 m).
 pub fn scene(env: &Env) -> Scene {
     Scene {
         robot_radius: env.robot.state.radius,
         human_radii: env.humans.iter().map(|h| h.radius).collect(),
         goal: env.goal(),
         time_step: env.config().time_step,
-        half_extent: 5.5,
+        half_extent: (env.config().scenario.circle_radius + 1.5).max(5.5),
     }
 }
 

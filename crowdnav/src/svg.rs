@@ -80,34 +80,49 @@ pub fn size(panels: usize) -> (f64, f64) {
     (PANEL_PX * panels.max(1) as f64, PANEL_PX + TITLE_PX)
 }
 
-fn polyline(s: &mut String, f: &Frame, pts: impl Iterator<Item = [f64; 2]>, color: &str) {
+fn polyline(
+    s: &mut String,
+    f: &Frame,
+    pts: impl Iterator<Item = [f64; 2]>,
+    color: &str,
+    width: f64,
+) {
     let d: Vec<String> = pts
-        .map(|p| format!("{:.2},{:.2}", f.x(p[0]), f.y(p[1])))
+        .map(|p| format!("{:.1},{:.1}", f.x(p[0]), f.y(p[1])))
         .collect();
     let _ = writeln!(
         s,
-        r#"<polyline points="{}" fill="none" stroke="{color}" stroke-width="1.5"/>"#,
+        r#"<polyline points="{}" fill="none" stroke="{color}" stroke-width="{width}"/>"#,
         d.join(" ")
     );
 }
 
-fn circle(s: &mut String, f: &Frame, p: [f64; 2], r: f64, color: &str, label: Option<&str>) {
+/// An agent's circle; its opacity and stroke width come from the group of [`CIRCLE_STYLE`].
+fn circle(s: &mut String, f: &Frame, p: [f64; 2], r: f64, color: &str) {
     let _ = writeln!(
         s,
-        r#"<circle cx="{:.2}" cy="{:.2}" r="{:.2}" fill="{color}" fill-opacity="0.35" stroke="{color}" stroke-width="1"/>"#,
+        r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="{color}" stroke="{color}"/>"#,
         f.x(p[0]),
         f.y(p[1]),
         f.len(r)
     );
-    if let Some(text) = label {
-        let _ = writeln!(
-            s,
-            r#"<text x="{:.2}" y="{:.2}" font-size="9" text-anchor="middle" dominant-baseline="central" font-family="DejaVu Sans, sans-serif">{text}</text>"#,
-            f.x(p[0]),
-            f.y(p[1])
-        );
-    }
 }
+
+/// A time label centred on `p`; its font comes from the group of [`LABEL_STYLE`].
+fn label(s: &mut String, f: &Frame, p: [f64; 2], text: &str) {
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" dominant-baseline="central">{text}</text>"#,
+        f.x(p[0]),
+        f.y(p[1])
+    );
+}
+
+/// The group around a panel's circles.
+const CIRCLE_STYLE: &str = r#"<g fill-opacity="0.35" stroke-width="1">"#;
+/// The group around a panel's time labels, drawn over every circle.
+const LABEL_STYLE: &str =
+    r#"<g font-size="9" text-anchor="middle" font-family="DejaVu Sans, sans-serif">"#;
 
 /// A star marking the goal.
 pub fn star(s: &mut String, f: &Frame, p: [f64; 2]) {
@@ -167,6 +182,7 @@ pub fn trajectories(scene: &Scene, panels: &[Panel<'_>], label_steps: usize) -> 
                 &f,
                 traj.iter().map(|t| [t.humans[j][0], t.humans[j][1]]),
                 color,
+                1.5,
             );
         }
         polyline(
@@ -174,8 +190,10 @@ pub fn trajectories(scene: &Scene, panels: &[Panel<'_>], label_steps: usize) -> 
             &f,
             traj.iter().map(|t| [t.robot[0], t.robot[1]]),
             ROBOT_COLOR,
+            3.0,
         );
         let last = traj.len().saturating_sub(1);
+        let (mut circles, mut labels) = (String::new(), String::new());
         for (k, snap) in traj.iter().enumerate() {
             // Periodic labels, and the final state; a periodic label too close to the final
             // one gives way to it so that the circles do not pile up.
@@ -183,21 +201,19 @@ pub fn trajectories(scene: &Scene, panels: &[Panel<'_>], label_steps: usize) -> 
             if !periodic && k != last {
                 continue;
             }
-            let label = format!("{:.1}", k as f64 * scene.time_step);
+            let text = format!("{:.1}", k as f64 * scene.time_step);
             for (j, hs) in snap.humans.iter().enumerate() {
                 let r = scene.human_radii.get(j).copied().unwrap_or(0.3);
                 let color = HUMAN_COLORS[j % HUMAN_COLORS.len()];
-                circle(&mut s, &f, [hs[0], hs[1]], r, color, Some(&label));
+                circle(&mut circles, &f, [hs[0], hs[1]], r, color);
+                label(&mut labels, &f, [hs[0], hs[1]], &text);
             }
             let rp = [snap.robot[0], snap.robot[1]];
-            circle(
-                &mut s,
-                &f,
-                rp,
-                scene.robot_radius,
-                ROBOT_COLOR,
-                Some(&label),
-            );
+            circle(&mut circles, &f, rp, scene.robot_radius, ROBOT_COLOR);
+            label(&mut labels, &f, rp, &text);
+        }
+        for (style, items) in [(CIRCLE_STYLE, circles), (LABEL_STYLE, labels)] {
+            let _ = write!(s, "{style}\n{items}</g>\n");
         }
         star(&mut s, &f, scene.goal);
     }

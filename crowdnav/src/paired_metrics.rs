@@ -101,7 +101,7 @@ pub struct MetricPaired {
 /// 1e-16 of their size and upward, more the longer the episode amplifies them.
 pub const ROUND_OFF: f64 = 1e-9;
 
-/// `a - b`, or zero where it is [`ROUND_OFF`].
+/// `a - b`, or zero where that is round-off ([`ROUND_OFF`]).
 pub fn difference(a: f64, b: f64) -> f64 {
     let d = a - b;
     if d.abs() <= ROUND_OFF * a.abs().max(b.abs()) {

@@ -1,11 +1,15 @@
 //! The SQP runtime against the IPOPT fixtures of every model of `problems::exports::MODELS`
 //! (`codegen/twins/<name>/fixtures.json`), through the public API only: [`check_fixtures`]
-//! with its default settings and the known gaps of `data/known_sqp_gaps.txt`.
+//! with its default settings (the cart-pole with a larger iteration limit, [`iteration_limit`])
+//! and the known gaps of `data/known_sqp_gaps.txt`.
 //!
 //! Runs without the test harness so that the per-model summary is always printed.
+//! `IPOPT_CHECK_MULTISTART=off` (or `infeasible`) runs the same check with that multistart
+//! mode instead of the check's `failure`, to count what the restarts are worth
+//! (`docs/validation.md`); the known gaps then no longer hold.
 
 use cross_validation::{check_fixtures, CheckError, FixtureCheck, FixtureReport, Twin};
-use ocp_runtime::OcpModel;
+use ocp_runtime::{Multistart, OcpModel};
 use problems::exports::{visit, Visit, MODELS};
 use std::path::Path;
 
@@ -35,6 +39,27 @@ fn known_gaps() -> Vec<(String, usize)> {
         .collect()
 }
 
+/// The SQP iteration limit per start for model `name`: the check's default 200, but 1000 for
+/// the cart-pole, whose swing-ups from a random state take up to several hundred iterations
+/// (11 of its 60 instances stop at 200, six of them already at IPOPT's objective to 8 digits).
+fn iteration_limit(name: &str) -> usize {
+    match name {
+        "cart_pole" => 1000,
+        _ => FixtureCheck::settings().max_iter,
+    }
+}
+
+/// The multistart mode of `IPOPT_CHECK_MULTISTART`, if set.
+fn multistart_override() -> Option<Multistart> {
+    let v = std::env::var("IPOPT_CHECK_MULTISTART").ok()?;
+    Some(match v.as_str() {
+        "off" => Multistart::Off,
+        "infeasible" => Multistart::Infeasible,
+        "failure" => Multistart::Failure,
+        other => panic!("IPOPT_CHECK_MULTISTART must be off, infeasible or failure, not {other:?}"),
+    })
+}
+
 /// Opens a model's twin and checks its fixtures.
 struct Run {
     gaps: Vec<usize>,
@@ -47,10 +72,14 @@ impl Visit for Run {
             .join("../codegen/twins")
             .join(name);
         let twin = Twin::open(dir)?;
-        let check = FixtureCheck {
+        let mut check = FixtureCheck {
             known_gaps: self.gaps,
             ..FixtureCheck::default()
         };
+        check.settings.max_iter = iteration_limit(name);
+        if let Some(mode) = multistart_override() {
+            check.settings.multistart = mode;
+        }
         check_fixtures(&M::default(), &twin, &check)
     }
 }

@@ -1,11 +1,9 @@
 //! Heap allocations per solve, counted by a global allocator of the unit-test binary. Unit
 //! tests, because the convexification and the QP assembly are internal.
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
 use crate::convexify::Convexifier;
 use crate::qp::QpAssembly;
+use crate::test_common as common;
 use crate::{Nlp, OcpNlp, OcpSolver, SqpSettings};
 use common::{crowd, set_crowd, step, Di, Kind};
 use std::alloc::{GlobalAlloc, Layout, System};

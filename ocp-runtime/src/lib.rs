@@ -23,12 +23,19 @@ mod settings;
 mod solver;
 mod sqp;
 mod status;
+mod timers;
 mod transcription;
 
 #[cfg(test)]
 extern crate self as ocp_runtime;
 #[cfg(test)]
 mod alloc_tests;
+/// The models of the integration tests, for the unit tests of whole solves.
+#[cfg(test)]
+#[path = "../tests/common/mod.rs"]
+mod test_common;
+#[cfg(test)]
+mod timer_tests;
 
 pub use clarabel_qp::{ClarabelQp, ClarabelSettings};
 pub use diagnostics::{Constraint, ConstraintSide, SoftPenalty, Violation};
@@ -44,4 +51,5 @@ pub use settings::{
 pub use solver::{OcpSolver, SetupError};
 pub use sqp::{Iterate, ShapeError, SqpSolver};
 pub use status::{InputError, KktResiduals, SolveResult, SolveStatus};
+pub use timers::{Phase, PhaseTimes};
 pub use transcription::{ModelError, OcpNlp};

@@ -129,6 +129,11 @@ pub struct SqpSettings {
     /// leave). Only a solution that satisfies the QP's KKT conditions to `qp_tol` is taken;
     /// otherwise the QP goes to Clarabel. `None`: every QP goes to Clarabel.
     pub qp_active_set_guess: Option<usize>,
+    /// Time each phase of a solve (model evaluation, QP assembly, guessed and backend QPs,
+    /// elastic phase, line search, restarts) into [`SolveResult::phases`](crate::SolveResult::phases).
+    /// Off, the default, no clock is read and the phases stay zero; on, every change of phase
+    /// reads the clock once (tens of nanoseconds each, a few dozen per SQP iteration).
+    pub timers: bool,
 }
 
 impl Default for SqpSettings {
@@ -152,6 +157,7 @@ impl Default for SqpSettings {
             multistart: Multistart::Infeasible,
             qp_tol: 1e-9,
             qp_active_set_guess: Some(3),
+            timers: false,
         }
     }
 }
@@ -287,6 +293,8 @@ impl SqpSettingsBuilder {
         qp_tol: f64,
         /// See [`SqpSettings::qp_active_set_guess`].
         qp_active_set_guess: Option<usize>,
+        /// See [`SqpSettings::timers`].
+        timers: bool,
     }
 
     /// See [`SqpSettings::max_time`].

@@ -1,5 +1,6 @@
 //! Outcome of a solve: status, residuals, counters, and input errors.
 
+use crate::timers::PhaseTimes;
 use std::time::Duration;
 use thiserror::Error;
 
@@ -171,6 +172,9 @@ pub struct SolveResult {
     pub kkt: KktResiduals,
     /// Wall time of the call.
     pub solve_time: Duration,
+    /// Wall time and entries per phase of the call, restarts included; all zero unless
+    /// [`SqpSettings::timers`](crate::SqpSettings::timers) is on.
+    pub phases: PhaseTimes,
 }
 
 impl SolveResult {
@@ -191,6 +195,7 @@ impl SolveResult {
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Duration::ZERO,
+            phases: PhaseTimes::default(),
         }
     }
 

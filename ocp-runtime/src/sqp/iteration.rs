@@ -10,6 +10,7 @@ use crate::nlp::Nlp;
 use crate::qp::{QpBackend, QpStatus};
 use crate::settings::{HessianMode, SqpMode};
 use crate::status::{InputError, SolveResult, SolveStatus};
+use crate::timers::{timed, Phase};
 use std::time::Instant;
 
 /// A normal step accepted at less than this length raises the step regularisation.
@@ -148,7 +149,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             let elastic = normal != QpStatus::Solved;
             let theta_lin = if elastic {
                 it.force_elastic = false;
-                self.elastic_qp(&it, decoupled, &mut res)
+                timed!(self.clock => Phase::ElasticQp; self.elastic_qp(&it, decoupled, &mut res))
             } else {
                 Some(0.0)
             };
@@ -253,25 +254,32 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             HessianMode::Exact => &self.lam,
             HessianMode::GaussNewton => &self.zeros,
         };
-        self.nlp.hessian(&self.z, 1.0, lam, &mut self.hess);
+        timed!(self.clock => Phase::Hessian; self.nlp.hessian(&self.z, 1.0, lam, &mut self.hess));
         if !all_finite(&self.hess) {
             return None;
         }
         let decoupled = st.decouple_bounds && it.short_steps < DECOUPLING_SHORT_STEPS;
+        timed!(self.clock => Phase::Assembly; self.assemble(decoupled, it.reg));
+        Some(decoupled)
+    }
+
+    /// The convexified Hessian (decoupled at the bounds, shifted by `reg`) and the normal QP's
+    /// data.
+    fn assemble(&mut self, decoupled: bool, reg: f64) {
         let on_bound: &[bool] = if decoupled {
             self.mark_on_bound();
             &self.on_bound
         } else {
             &[]
         };
+        let min_eigenvalue = self.settings.min_eigenvalue;
         self.conv
-            .convexify_decoupled(&self.hess, on_bound, st.min_eigenvalue, &mut self.pv);
-        if it.reg > 0.0 {
-            self.conv.shift_diagonal(&mut self.pv, it.reg);
+            .convexify_decoupled(&self.hess, on_bound, min_eigenvalue, &mut self.pv);
+        if reg > 0.0 {
+            self.conv.shift_diagonal(&mut self.pv, reg);
         }
         self.asm
             .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
-        Some(decoupled)
     }
 
     /// Solves the elastic QP; the step goes to `d` and the dual to `lq`. Returns the
@@ -404,10 +412,15 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     ) -> StepOutcome {
         let st = self.settings;
         let f_start = self.f;
-        let mut alpha = self.line_search(it.nu, theta, theta_lin, elastic, res);
-        if alpha.is_none() && !elastic && self.tight_step(res) {
+        let mut alpha = timed!(self.clock => Phase::LineSearch;
+            self.line_search(it.nu, theta, theta_lin, elastic, res));
+        if alpha.is_none()
+            && !elastic
+            && timed!(self.clock => Phase::BackendQp; self.tight_step(res))
+        {
             it.nu = it.nu.max(PENALTY_MARGIN * self.qp_multiplier_max());
-            alpha = self.line_search(it.nu, theta, theta_lin, elastic, res);
+            alpha = timed!(self.clock => Phase::LineSearch;
+                self.line_search(it.nu, theta, theta_lin, elastic, res));
         }
         let Some(alpha) = alpha else {
             if elastic {

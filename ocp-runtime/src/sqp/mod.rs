@@ -63,6 +63,9 @@
 //! stops there, and checked at every iteration and after every QP; the solve then ends
 //! [`SolveStatus::TimeLimit`] as at the iteration limit.
 //!
+//! With [`SqpSettings::timers`] on, the result's [`phases`](crate::SolveResult::phases) say
+//! where the time of the solve went ([`crate::Phase`]); off, the timers read no clock.
+//!
 //! Iterates stay inside the variable bounds (the start is projected onto them and every step
 //! is a convex combination), so bounds never enter the merit function. A start with a
 //! non-finite entry is refused ([`SolveStatus::InvalidInput`]) rather than projected.
@@ -74,6 +77,7 @@ use crate::nlp::{Nlp, NlpShape};
 use crate::qp::{QpAssembly, QpBackend, QpRequest, QpStatus};
 use crate::settings::{Multistart, SettingsError, SqpMode, SqpSettings};
 use crate::status::{InputError, KktResiduals, SolveResult, SolveStatus};
+use crate::timers::{timed, Phase, PhaseClock};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -138,6 +142,8 @@ pub struct SqpSolver<P: Nlp, B: QpBackend = ClarabelQp> {
     best: BestFeasible,
     f: f64,
     warm: bool,
+    /// The per-phase timers ([`SqpSettings::timers`]).
+    clock: PhaseClock,
 }
 
 impl<P: Nlp> SqpSolver<P> {
@@ -210,6 +216,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             best: BestFeasible::new(n, m, nl, nu),
             f: f64::INFINITY,
             warm: false,
+            clock: PhaseClock::new(settings.timers),
             shape,
             nlp,
             settings,
@@ -330,6 +337,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     #[must_use = "the status says whether the primal point may be used"]
     pub fn solve(&mut self) -> SolveResult {
         let t0 = Instant::now();
+        self.clock.start(t0);
         let from_guess = !self.warm;
         let mut res = self.solve_inner(t0);
         let retry = match (self.settings.mode, self.settings.multistart) {
@@ -341,8 +349,11 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             ),
         };
         if retry {
+            self.clock.hold_for_restarts();
             res = self.multistart(t0, res, from_guess);
+            self.clock.release(res.restarts);
         }
+        res.phases = self.clock.stop();
         res.solve_time = t0.elapsed();
         res.feasible = res.status != SolveStatus::InvalidInput
             && res.kkt.feasibility <= self.settings.tol_feasibility;
@@ -359,6 +370,10 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// corrected point `z + d_soc` goes to `zt` instead and `lq` is kept.
     pub(super) fn solve_normal_qp(&mut self, soc: bool, res: &mut SolveResult) -> QpStatus {
         let b = if soc { &self.bs } else { &self.asm.b };
+        let back = self
+            .guess
+            .is_some()
+            .then(|| self.clock.enter(Phase::GuessedQp));
         let guessed = match self.guess.as_mut() {
             Some(g) => {
                 let guess = if soc {
@@ -381,6 +396,14 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             }
             None => false,
         };
+        if let Some(back) = back {
+            let phase = if guessed {
+                Phase::GuessedQp
+            } else {
+                Phase::FailedGuess
+            };
+            self.clock.leave_as(phase, back);
+        }
         if soc
             && !guessed
             && self.guess.is_some()
@@ -395,7 +418,8 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 (g.primal(), g.dual())
             }
             _ => {
-                let status = self.qp.solve(&self.pv, &self.g, &self.asm.a, b);
+                let status = timed!(self.clock => Phase::BackendQp;
+                    self.qp.solve(&self.pv, &self.g, &self.asm.a, b));
                 res.qp_iterations += self.qp.iterations();
                 if status != QpStatus::Solved {
                     return status;
@@ -416,10 +440,12 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
 
     /// Objective, gradient, constraints and Jacobian at `z`; false if anything is not finite.
     fn eval_first_order(&mut self) -> bool {
-        self.f = self.nlp.objective(&self.z);
-        self.nlp.gradient(&self.z, &mut self.g);
-        self.nlp.constraints(&self.z, &mut self.c);
-        self.nlp.jacobian(&self.z, &mut self.jac);
+        timed!(self.clock => Phase::Functions;
+            self.f = self.nlp.objective(&self.z);
+            self.nlp.gradient(&self.z, &mut self.g);
+            self.nlp.constraints(&self.z, &mut self.c);
+        );
+        timed!(self.clock => Phase::Jacobian; self.nlp.jacobian(&self.z, &mut self.jac));
         self.f.is_finite() && all_finite(&self.g) && all_finite(&self.c) && all_finite(&self.jac)
     }
 

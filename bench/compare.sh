@@ -16,7 +16,7 @@
 # Steps: builds and runs the `bench` crate's `solver-bench` (closed loop of the registry's
 # controllers, recording every solve, our timings), runs
 # codegen/bench_ipopt.py on the recorded instances, then bench/report.py prints the tables.
-# Outputs go to bench/out/ (instances.json, ours.json, ipopt.json, report.md).
+# Outputs go to bench/out/ (instances.json, ours.json, bicycle.json, ipopt.json, report.md).
 # Cargo uses $CARGO_TARGET_DIR, default <repo>/target-bench. Needs codegen/.venv; when it is
 # missing it is created as codegen/regenerate.sh does (venv + requirements.txt only).
 set -euo pipefail
@@ -54,10 +54,11 @@ REVISION="git $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . ':!docs'
 cargo build --release -p bench --bin solver-bench
 LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
 "$CARGO_TARGET_DIR/release/solver-bench" --cases "$CASES" --repeat "$REPEAT" \
-    --instances "$OUT/instances.json" --timings "$OUT/ours.json" | tee "$OUT/solver-bench.txt"
+    --instances "$OUT/instances.json" --timings "$OUT/ours.json" --bicycle "$OUT/bicycle.json" | tee "$OUT/solver-bench.txt"
 "$VENV/bin/python" codegen/bench_ipopt.py "$OUT/instances.json" -o "$OUT/ipopt.json" \
     --repeat "$IPOPT_REPEAT" --ipopt "tol=$IPOPT_TOL" --ipopt "constr_viol_tol=$IPOPT_TOL"
 LOAD_AFTER="$(cut -d' ' -f1-3 /proc/loadavg)"
 "$VENV/bin/python" bench/report.py --ours "$OUT/ours.json" --ipopt "$OUT/ipopt.json" \
+    --bicycle "$OUT/bicycle.json" \
     --command "$COMMAND" --revision "$REVISION" --load-before "$LOAD_BEFORE" --load-after "$LOAD_AFTER" \
     "${DOCS[@]}" | tee "$OUT/report.md"

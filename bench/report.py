@@ -138,6 +138,126 @@ def verdict_table(rows):
     return out
 
 
+# The solver's phases (ocp_runtime::Phase names) as the tables show them.
+PHASES = [("functions", "f, g, c"), ("jacobian", "Jacobian"), ("hessian", "Hessian"),
+          ("assembly", "assembly"), ("guessed_qp", "guess answered"),
+          ("failed_guess", "guess failed"), ("backend_qp", "Clarabel"),
+          ("elastic_qp", "elastic QPs"), ("line_search", "line search"),
+          ("restarts", "restarts"), ("other", "other")]
+# The QP backends: the guessed active set and Clarabel, and the phases that hold their QPs.
+BACKENDS = [("guessed active set, answered", "guessed_qp"),
+            ("guessed active set, not answered", "failed_guess"),
+            ("Clarabel: steps, corrections, tight QPs", "backend_qp"),
+            ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")]
+
+
+def us(v):
+    return "-" if not np.isfinite(v) else f"{v * 1e6:.1f}"
+
+
+def solved(r):
+    return r["sqp"]["success"] if "sqp" in r else r["status"] == "Solved"
+
+
+def starts(sel):
+    """The warm solves of `sel`, and its cold ones that solved and that did not, each with the
+    replay of the timers."""
+    prof = [r for r in sel if r.get("profile")]
+    cold = [r for r in prof if r["cold_start"]]
+    return [("warm", [r for r in prof if not r["cold_start"]]),
+            ("cold, solved", [r for r in cold if solved(r)]),
+            ("cold, not solved", [r for r in cold if not solved(r)])]
+
+
+def cold_warm_table(groups):
+    """Our SQP's cold solves against its warm ones (the timed replays of the main table)."""
+    out = ["| robot | controller | warm inst. | warm med | cold inst. | cold med | cold p99 "
+           "| cold / warm med | cold solved | med | / warm med | SQP it. med "
+           "| cold not solved | med | / warm med | SQP it. med |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for robot, ctrl, sel in groups:
+        w = [r["sqp"]["t_median"] for r in sel if not r["cold_start"]]
+        c = [r for r in sel if r["cold_start"]]
+        tc = [r["sqp"]["t_median"] for r in c]
+        wm = pct(w, 50)
+        cells = []
+        for part in ([r for r in c if solved(r)], [r for r in c if not solved(r)]):
+            t = pct([r["sqp"]["t_median"] for r in part], 50)
+            it = f"{pct([r['sqp']['sqp_iterations'] for r in part], 50):.0f}" if part else "-"
+            cells.append(f"{len(part)} | {ms(t)} | {ratio(t, wm)} | {it}")
+        out.append(
+            f"| {robot} | {ctrl} | {len(w)} | {ms(wm)} | {len(c)} | {ms(pct(tc, 50))} "
+            f"| {ms(pct(tc, 99))} | {ratio(pct(tc, 50), wm)} | {cells[0]} | {cells[1]} |")
+    return out
+
+
+def bicycle_table(bike):
+    """The bicycle example's cold steps against its warm ones, and where their time goes."""
+    steps = bike["steps"]
+    w = [s["t_median"] for s in steps if not s["cold_start"]]
+    c = [s["t_median"] for s in steps if s["cold_start"]]
+    first = [s["t_median"] for s in steps[:8]]
+    out = ["| steps | solved | warm med | warm p99 | cold steps | cold med | cold / warm med "
+           "| first 8 steps med | first 8 / warm med |",
+           "|---|---|---|---|---|---|---|---|---|",
+           f"| {len(steps)} | {sum(s['status'] == 'Solved' for s in steps)} | {ms(pct(w, 50))} "
+           f"| {ms(pct(w, 99))} | {len(c)} | {ms(pct(c, 50))} | {ratio(pct(c, 50), pct(w, 50))} "
+           f"| {ms(pct(first, 50))} | {ratio(pct(first, 50), pct(w, 50))} |"]
+    return out
+
+
+def backend_table(rows):
+    """Per QP backend: its QPs, their time per QP (the mean of each instance, median and p99
+    over the instances that have such QPs), per SQP iteration, and its share of solve time."""
+    out = ["| start | QPs by | QPs | per SQP it. | time per QP med (us) | p99 (us) "
+           "| time per SQP it. (us) | share of solve time |",
+           "|---|---|---|---|---|---|---|---|"]
+    for start, sel in starts(rows):
+        total = sum(r["profile"]["solve_time"] for r in sel)
+        its = sum(r["profile"]["sqp_iterations"] for r in sel)
+        for label, phase in BACKENDS:
+            tn = [r["profile"]["phases"][phase] for r in sel]
+            n = sum(x[1] for x in tn)
+            t = sum(x[0] for x in tn)
+            per = [x[0] / x[1] for x in tn if x[1] > 0]
+            out.append(
+                f"| {start} | {label} | {n} | {n / its if its else float('nan'):.2f} "
+                f"| {us(pct(per, 50))} | {us(pct(per, 99))} "
+                f"| {us(t / its) if its else '-'} | {100 * t / total if total else 0:.1f} % |")
+    return out
+
+
+def phase_table(groups):
+    """Where the time of the replay with the timers goes, per controller and start: each
+    phase's share of the summed solve times."""
+    head = " | ".join(label for _, label in PHASES)
+    out = [f"| robot | controller | start | solves | mean solve (ms) | {head} |",
+           "|---|---|---|---|---|" + "---|" * len(PHASES)]
+    for robot, ctrl, sel in groups:
+        for start, ss in starts(sel):
+            if not ss:
+                continue
+            total = sum(r["profile"]["solve_time"] for r in ss)
+            shares = []
+            for phase, _ in PHASES:
+                t = sum(r["profile"]["phases"][phase][0] for r in ss)
+                if phase == "other":
+                    # What the timers did not reach: outside their first and last reading.
+                    t = total - sum(r["profile"]["phases"][p][0] for r in ss
+                                    for p, _ in PHASES if p != "other")
+                shares.append(f"{100 * t / total:.1f}" if total else "-")
+            out.append(f"| {robot} | {ctrl} | {start} | {len(ss)} | {ms(total / len(ss))} "
+                       f"| {' | '.join(shares)} |")
+    return out
+
+
+def timer_overhead(rows):
+    prof = [r for r in rows if r.get("profile")]
+    on = pct([r["profile"]["wall_on"] for r in prof], 50)
+    off = pct([r["profile"]["wall_off"] for r in prof], 50)
+    return on, off
+
+
 def status_lines(rows):
     def count(key):
         c = {}
@@ -220,6 +340,34 @@ def section(args, ours, ipopt, groups):
               "IPOPT: the `tol` above); the instances are not examined one by one here.", ""]
     lines += ["Time by verdict (wall time in ms; iterations of our SQP):", ""]
     lines += verdict_table(rows)
+    lines += ["", "Our SQP's cold solves (first step of an episode, or after a brake: started "
+              "from the rollout of the NLP's initial guess) against its warm ones (wall time "
+              "in ms, the timed replays above):", ""]
+    lines += cold_warm_table(groups)
+    on, off = timer_overhead(rows)
+    lines += ["", "Where the time goes: one more full-SQP replay of every instance with the "
+              "solver's per-phase timers on (`SqpSettings::timers`, `SolveResult::phases`), "
+              "apart from the timed replays, whose times stay free of the timers' clock "
+              f"readings. Each instance is solved with the timers off and then on, one after "
+              f"the other: median {ms(off)} ms off and {ms(on)} ms on. The phases are exclusive: a QP solved inside the line search "
+              "(a second-order correction) counts as a QP, not as line search; restarts of "
+              "the multistart count whole as restarts; \"other\" is the rest (starting point, "
+              "residuals, bookkeeping).", ""]
+    lines += ["QP time per SQP iteration, per backend (all instances; time per QP: the mean "
+              "of each instance, median and p99 over the instances that have such QPs):", ""]
+    lines += backend_table(rows)
+    lines += ["", "Share of the solve time per phase (%, summed over the instances of the row):",
+              ""]
+    bike = [("bicycle example", "", [dict(s, cold_start=s["cold_start"])
+                                     for s in args.bike["steps"]])] if args.bike else []
+    lines += phase_table(groups + bike)
+    if args.bike:
+        lines += ["", "The bicycle example (`problems/examples/bicycle.rs`: N 20, two pedestrians, "
+                  "`SqpSettings::closed_loop()`), its closed loop run as the example runs it, "
+                  f"{ours['repeat']} timed runs (each step's median) and one with the timers "
+                  "on (the row \"bicycle example\" above); its first step starts cold (wall "
+                  "time in ms):", ""]
+        lines += bicycle_table(args.bike)
     lines += ["", "Statuses over all instances:", ""]
     lines += status_lines(rows)
     lines.append("")
@@ -236,7 +384,12 @@ def main():
     ap.add_argument("--load-before", default="?")
     ap.add_argument("--load-after", default="?")
     ap.add_argument("--docs", help="markdown file whose section is replaced (or appended)")
+    ap.add_argument("--bicycle", help="the bicycle example's steps (solver-bench --bicycle)")
     args = ap.parse_args()
+    args.bike = None
+    if args.bicycle:
+        with open(args.bicycle) as fh:
+            args.bike = json.load(fh)
     with open(args.ours) as fh:
         ours = json.load(fh)
     with open(args.ipopt) as fh:

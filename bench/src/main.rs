@@ -1,6 +1,7 @@
 //! Solver benchmark on closed-loop CrowdNav instances.
 //!
 //!     solver-bench [--cases K] [--repeat R] [--gamma G] [--instances PATH] [--timings PATH]
+//!                  [--bicycle PATH]
 //!
 //! 1. Runs closed-loop CrowdNav episodes (test cases `0..K`, 5 humans, time step 0.2 s) for
 //!    both robots and every MPC controller (MPC-DC; MPC-D-CBF, SCMPC-CBF and Ours at
@@ -10,7 +11,12 @@
 //! 2. Replays every instance `R` times with full SQP and with one real-time iteration (RTI),
 //!    each from the recorded starting point, and keeps the per-instance wall times of
 //!    `solve()`.
-//! 3. Writes the instances in the input format of `codegen/bench_ipopt.py` and our timings,
+//! 3. Replays every instance once more with full SQP and the solver's per-phase timers on
+//!    (`SqpSettings::timers`), apart from the timed replays, whose times stay free of the
+//!    timers' clock readings.
+//! 4. Runs the bicycle example's closed loop (N 20) `R` times and once with the timers on
+//!    (`bicycle`): its first step starts cold.
+//! 5. Writes the instances in the input format of `codegen/bench_ipopt.py` and our timings,
 //!    and prints a summary.
 //!
 //! The replay restores the primal point and every multiplier (the bound multipliers from
@@ -19,6 +25,7 @@
 //! shortened first step). The summary reports how often the replay reproduces the
 //! closed-loop status and first input.
 
+mod bicycle;
 mod output;
 mod record;
 mod replay;
@@ -26,7 +33,7 @@ mod replay;
 use clap::Parser;
 use problems::registry::{self, Kind, Robot};
 use record::{ClosedLoop, Instance};
-use replay::{NewTimed, Replay, Timing};
+use replay::{NewTimed, Profile, Replay, Timing};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -50,6 +57,9 @@ struct Args {
     /// Output: our timings per instance.
     #[arg(long, default_value = "bench/out/ours.json")]
     timings: PathBuf,
+    /// Output: the bicycle example's steps, timed and with the timers on.
+    #[arg(long, default_value = "bench/out/bicycle.json")]
+    bicycle: PathBuf,
 }
 
 fn gamma(s: &str) -> Result<f64, String> {
@@ -83,7 +93,7 @@ fn record(args: &Args) -> Result<Vec<Instance>, String> {
 /// The timed replays of every instance: the repetitions are the outer loop, so that a burst of
 /// load on the shared machine hits one repetition of many instances rather than every
 /// repetition of a few.
-fn replay(all: &[Instance], repeat: u32) -> Result<(Vec<Timing>, Vec<Timing>), String> {
+fn replay(all: &[Instance], repeat: u32) -> Result<Replays, String> {
     let mut sqp = vec![Timing::default(); all.len()];
     let mut rti = vec![Timing::default(); all.len()];
     let mut specs: Vec<&str> = all.iter().map(|i| i.spec).collect();
@@ -107,21 +117,43 @@ fn replay(all: &[Instance], repeat: u32) -> Result<(Vec<Timing>, Vec<Timing>), S
         }
         eprintln!("replay {}/{repeat} done", rep + 1);
     }
-    Ok((sqp, rti))
+    let mut profiles = vec![None; all.len()];
+    for (t, idx) in timed.iter_mut().zip(&by_spec) {
+        t.profile(all, idx, &mut profiles);
+    }
+    eprintln!("replay with the per-phase timers done");
+    Ok(Replays {
+        sqp,
+        rti,
+        profiles,
+    })
+}
+
+/// Every replay of every instance.
+struct Replays {
+    sqp: Vec<Timing>,
+    rti: Vec<Timing>,
+    /// The replay with the timers on (`None` only for an instance not replayed).
+    profiles: Vec<Option<Profile>>,
 }
 
 fn run(args: &Args) -> Result<(), String> {
     let start = Instant::now();
     let all = record(args)?;
-    let (sqp, rti) = replay(&all, args.repeat)?;
+    let r = replay(&all, args.repeat)?;
     output::write(&args.instances, &output::instances_json(&all))?;
     let run = json!({ "cases": args.cases, "repeat": args.repeat, "gamma": args.gamma });
-    output::write(&args.timings, &output::timings_json(&all, &sqp, &rti, run))?;
-    output::print_summary(&all, &sqp, &rti, args.cases, args.repeat as usize);
+    let timings = output::timings_json(&all, &r.sqp, &r.rti, &r.profiles, run);
+    output::write(&args.timings, &timings)?;
+    output::print_summary(&all, &r.sqp, &r.rti, args.cases, args.repeat as usize);
+    let steps = bicycle::measure(args.repeat)?;
+    output::write(&args.bicycle, &output::bicycle_json(&steps))?;
+    output::print_bicycle(&steps);
     println!(
-        "wrote {} and {} ({:.1} s)",
+        "wrote {}, {} and {} ({:.1} s)",
         args.instances.display(),
         args.timings.display(),
+        args.bicycle.display(),
         start.elapsed().as_secs_f64()
     );
     Ok(())

@@ -1,8 +1,9 @@
 //! The two outputs (the instances for `codegen/bench_ipopt.py`, our timings) and the printed
 //! summary.
 
+use crate::bicycle::Step;
 use crate::record::Instance;
-use crate::replay::{median, percentile, Timing};
+use crate::replay::{median, percentile, Profile, Timing};
 use problems::registry::{self, Kind, Robot};
 use serde_json::{json, Map, Value};
 use std::path::Path;
@@ -73,8 +74,35 @@ fn timing_json(t: &Timing) -> Value {
     })
 }
 
-/// Our timings: the run's settings and, per instance, the closed-loop solve and both replays.
-pub fn timings_json(all: &[Instance], sqp: &[Timing], rti: &[Timing], run: Value) -> Value {
+/// The replay with the timers on: its solve time, SQP iterations and, per phase, the time
+/// in seconds and the number of entries (`[t, n]`).
+fn profile_json(p: &Option<Profile>) -> Value {
+    let Some(p) = p else {
+        return Value::Null;
+    };
+    let phases: Map<String, Value> = p
+        .phases
+        .iter()
+        .map(|(ph, t, n)| (ph.name().to_string(), json!([t.as_secs_f64(), n])))
+        .collect();
+    json!({
+        "solve_time": p.solve_time,
+        "wall_on": p.wall_on,
+        "wall_off": p.wall_off,
+        "sqp_iterations": p.sqp_iterations,
+        "phases": phases,
+    })
+}
+
+/// Our timings: the run's settings and, per instance, the closed-loop solve, both timed
+/// replays and the replay with the timers on.
+pub fn timings_json(
+    all: &[Instance],
+    sqp: &[Timing],
+    rti: &[Timing],
+    profiles: &[Option<Profile>],
+    run: Value,
+) -> Value {
     let records = all.iter().enumerate().map(|(id, inst)| {
         let body = json!({
             "closed_loop": {
@@ -84,6 +112,7 @@ pub fn timings_json(all: &[Instance], sqp: &[Timing], rti: &[Timing], run: Value
             },
             "sqp": timing_json(&sqp[id]),
             "rti": timing_json(&rti[id]),
+            "profile": profile_json(&profiles[id]),
         });
         with_header(id, inst, body)
     });
@@ -181,4 +210,41 @@ fn groups(all: &[Instance]) -> Vec<(String, Vec<usize>)> {
         (0..all.len()).collect(),
     ));
     groups
+}
+
+/// The bicycle example's steps: cold or warm, the median time of the timed runs, the status
+/// and the run with the timers on.
+pub fn bicycle_json(steps: &[Step]) -> Value {
+    let records = steps.iter().enumerate().map(|(n, s)| {
+        json!({
+            "step": n,
+            "cold_start": s.cold,
+            "t_median": s.t_median(),
+            "t_all": s.times,
+            "status": s.status.map(status_name),
+            "profile": profile_json(&s.profile),
+        })
+    });
+    json!({ "model": "problems::examples::bicycle::Bicycle", "steps": records.collect::<Vec<_>>() })
+}
+
+/// Prints the bicycle's cold and warm medians.
+pub fn print_bicycle(steps: &[Step]) {
+    let pick = |cold: bool| -> Vec<f64> {
+        steps
+            .iter()
+            .filter(|s| s.cold == cold)
+            .map(Step::t_median)
+            .collect()
+    };
+    let (cold, warm) = (pick(true), pick(false));
+    let first: Vec<f64> = steps.iter().take(8).map(Step::t_median).collect();
+    println!(
+        "bicycle (N 20, {} steps): {} cold, median {:.3} ms; warm median {:.3} ms; first 8 steps median {:.3} ms",
+        steps.len(),
+        cold.len(),
+        median(&cold) * 1e3,
+        median(&warm) * 1e3,
+        median(&first) * 1e3,
+    );
 }

@@ -1,8 +1,10 @@
 //! Timed replays: every recorded [`Instance`] solved again from its recorded starting point,
-//! with full SQP and with one real-time iteration.
+//! with full SQP and with one real-time iteration; and one more replay of each with the
+//! solver's per-phase timers on ([`Profile`]), apart from the timed ones so that the timers'
+//! clock readings do not enter their times.
 
 use crate::record::{controller_settings, Instance};
-use ocp_runtime::{OcpModel, OcpSolver, SolveStatus, SqpMode, SqpSettings};
+use ocp_runtime::{OcpModel, OcpSolver, PhaseTimes, SolveStatus, SqpMode, SqpSettings};
 use problems::registry::{Kind, ModelOp};
 use std::time::Instant;
 
@@ -17,16 +19,33 @@ pub struct Timing {
     pub u0: Vec<f64>,
 }
 
-/// The two timed solvers of one model (full SQP and RTI, closed-loop settings otherwise).
+/// Where the time of one full-SQP replay went, by the solver's own timers.
+#[derive(Clone, Copy)]
+pub struct Profile {
+    /// `SolveResult::solve_time` of the solve with the timers.
+    pub solve_time: f64,
+    /// Wall time of `OcpSolver::solve()` with the timers on, and of the same solve with them
+    /// off just before (the timers' overhead, measured side by side).
+    pub wall_on: f64,
+    pub wall_off: f64,
+    pub sqp_iterations: usize,
+    pub phases: PhaseTimes,
+}
+
+/// The solvers of one model: full SQP and RTI, closed-loop settings otherwise, and full SQP
+/// with the per-phase timers on.
 struct Timed<M: OcpModel> {
     sqp: OcpSolver<M>,
     rti: OcpSolver<M>,
+    profiled: OcpSolver<M>,
 }
 
 /// Timed replays of the instances of one model, whichever it is.
 pub trait Replay {
     /// Replays the instances `idx` of `all` once in both modes.
     fn replay(&mut self, all: &[Instance], idx: &[usize], sqp: &mut [Timing], rti: &mut [Timing]);
+    /// Replays the instances `idx` of `all` once with full SQP and the timers on.
+    fn profile(&mut self, all: &[Instance], idx: &[usize], out: &mut [Option<Profile>]);
 }
 
 impl<M: OcpModel> Replay for Timed<M> {
@@ -34,6 +53,24 @@ impl<M: OcpModel> Replay for Timed<M> {
         for &i in idx {
             replay_one(&mut self.sqp, &all[i], &mut sqp[i]);
             replay_one(&mut self.rti, &all[i], &mut rti[i]);
+        }
+    }
+
+    fn profile(&mut self, all: &[Instance], idx: &[usize], out: &mut [Option<Profile>]) {
+        for &i in idx {
+            let mut off = Timing::default();
+            replay_one(&mut self.sqp, &all[i], &mut off);
+            load(&mut self.profiled, &all[i]);
+            let t0 = Instant::now();
+            let r = self.profiled.solve();
+            let wall_on = t0.elapsed().as_secs_f64();
+            out[i] = Some(Profile {
+                wall_on,
+                wall_off: off.times[0],
+                solve_time: r.solve_time.as_secs_f64(),
+                sqp_iterations: r.sqp_iterations,
+                phases: r.phases,
+            });
         }
     }
 }
@@ -51,15 +88,32 @@ impl ModelOp for NewTimed {
             ..full
         };
         let solver = |s| OcpSolver::new(M::default(), s).map_err(|e| e.to_string());
+        let profiled = SqpSettings {
+            timers: true,
+            ..full
+        };
         Ok(Box::new(Timed::<M> {
             sqp: solver(full)?,
             rti: solver(rti)?,
+            profiled: solver(profiled)?,
         }))
     }
 }
 
 /// Loads `inst` into `s`, sets its starting point and times one solve.
 fn replay_one<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance, t: &mut Timing) {
+    load(s, inst);
+    let t0 = Instant::now();
+    let r = s.solve();
+    t.times.push(t0.elapsed().as_secs_f64());
+    t.status = Some(r.status);
+    t.sqp_iterations = r.sqp_iterations;
+    t.qp_iterations = r.qp_iterations;
+    t.u0 = s.input(0).to_vec();
+}
+
+/// Loads `inst` into `s` and sets its starting point.
+fn load<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance) {
     // Every value was accepted by the same model in closed loop: the setters cannot refuse.
     let _ = s.set_initial_state(&inst.x_init);
     let _ = s.set_params(&inst.p);
@@ -76,13 +130,6 @@ fn replay_one<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance, t: &mut Timing
         let upper: Vec<f64> = inst.lam_x.iter().map(|&l| l.max(0.0)).collect();
         let _ = s.set_bound_multipliers(&lower, &upper);
     }
-    let t0 = Instant::now();
-    let r = s.solve();
-    t.times.push(t0.elapsed().as_secs_f64());
-    t.status = Some(r.status);
-    t.sqp_iterations = r.sqp_iterations;
-    t.qp_iterations = r.qp_iterations;
-    t.u0 = s.input(0).to_vec();
 }
 
 /// Median of `v` (NaN when empty).

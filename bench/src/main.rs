@@ -122,11 +122,7 @@ fn replay(all: &[Instance], repeat: u32) -> Result<Replays, String> {
         t.profile(all, idx, &mut profiles);
     }
     eprintln!("replay with the per-phase timers done");
-    Ok(Replays {
-        sqp,
-        rti,
-        profiles,
-    })
+    Ok(Replays { sqp, rti, profiles })
 }
 
 /// Every replay of every instance.

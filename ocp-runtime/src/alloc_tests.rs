@@ -96,7 +96,7 @@ fn evaluation_and_assembly_do_not_allocate() {
 /// internal timer tree (`InnerTimer::reset` clears a `HashMap` of sub-timers, dropping the
 /// nested maps that the next `start` re-creates). Everything else is allocation-free, the QPs
 /// answered from a guessed active set included, so the count must equal the number of QPs
-/// that went to Clarabel.
+/// that went to Clarabel (`SolveResult::backend_qps`).
 #[test]
 fn repeated_solves_allocation_count() {
     let mut s = OcpSolver::new(Di(Kind::Ours), SqpSettings::default()).unwrap();
@@ -112,18 +112,19 @@ fn repeated_solves_allocation_count() {
         *x = step(x, s.input(0), 0.2);
         s.shift_warm_start();
         let qps = r.sqp_iterations + r.elastic_iterations + r.soc_iterations;
-        (qps, r.guessed_qps)
+        (qps, r.guessed_qps, r.backend_qps)
     };
     // Warm-up: the QP solver is created at the first QP.
     for t in 0..2 {
         run(&mut s, t, &mut x);
     }
-    let (mut qps, mut guessed) = (0, 0);
+    let (mut qps, mut guessed, mut backend) = (0, 0, 0);
     let (_, count) = counted(|| {
         for t in 2..12 {
-            let (q, g) = run(&mut s, t, &mut x);
+            let (q, g, b) = run(&mut s, t, &mut x);
             qps += q;
             guessed += g;
+            backend += b;
         }
     });
     println!("allocations over 10 solves ({qps} QPs, {guessed} guessed): {count}");
@@ -132,16 +133,16 @@ fn repeated_solves_allocation_count() {
         "no QP was answered from its guessed active set"
     );
     assert_eq!(
-        count,
-        qps - guessed,
-        "{count} allocations over {qps} QPs, {guessed} guessed"
+        count, backend,
+        "{count} allocations over {qps} QPs, {guessed} guessed, {backend} to Clarabel"
     );
 }
 
 /// An infeasible hard CBF (a human right ahead of a robot moving at 1 m/s), solved cold each
 /// time: the first start and the four restarts of the multistart end `Infeasible`, and the
 /// verdict's iterate is restored, all without allocating (Clarabel's one allocation per QP
-/// aside).
+/// aside; the cold first start skips the normal QPs of its elastic phase, so fewer QPs go to
+/// Clarabel than the iterations suggest).
 #[test]
 fn multistart_allocation_count() {
     let mut s = OcpSolver::new(Di(Kind::Dcbf), SqpSettings::default()).unwrap();
@@ -164,23 +165,23 @@ fn multistart_allocation_count() {
         assert_eq!(r.status, crate::SolveStatus::Infeasible, "{r:?}");
         assert_eq!(r.restarts, 4);
         let qps = r.sqp_iterations + r.elastic_iterations + r.soc_iterations;
-        (qps, r.guessed_qps)
+        (qps, r.guessed_qps, r.backend_qps)
     };
     for _ in 0..2 {
         run(&mut s);
     }
-    let (mut qps, mut guessed) = (0, 0);
+    let (mut qps, mut guessed, mut backend) = (0, 0, 0);
     let (_, count) = counted(|| {
         for _ in 0..3 {
-            let (q, g) = run(&mut s);
+            let (q, g, b) = run(&mut s);
             qps += q;
             guessed += g;
+            backend += b;
         }
     });
     println!("allocations over 3 infeasible solves ({qps} QPs, {guessed} guessed): {count}");
     assert_eq!(
-        count,
-        qps - guessed,
-        "{count} allocations over {qps} QPs, {guessed} guessed"
+        count, backend,
+        "{count} allocations over {qps} QPs, {guessed} guessed, {backend} to Clarabel"
     );
 }

@@ -144,6 +144,9 @@ pub struct SolveResult {
     pub sqp_iterations: usize,
     /// Interior-point iterations summed over all QPs.
     pub qp_iterations: usize,
+    /// QPs handed to the QP backend (normal, elastic, second-order-correction and tighter
+    /// QPs), whatever their outcome.
+    pub backend_qps: usize,
     /// QPs answered from a guessed active set without the interior-point solver
     /// ([`SqpSettings::qp_active_set_guess`](crate::SqpSettings::qp_active_set_guess)).
     pub guessed_qps: usize,
@@ -185,6 +188,7 @@ impl SolveResult {
             input_error: None,
             sqp_iterations: 0,
             qp_iterations: 0,
+            backend_qps: 0,
             guessed_qps: 0,
             elastic_iterations: 0,
             soc_iterations: 0,
@@ -203,6 +207,7 @@ impl SolveResult {
     pub(crate) fn add_work(&mut self, other: &SolveResult) {
         self.sqp_iterations += other.sqp_iterations;
         self.qp_iterations += other.qp_iterations;
+        self.backend_qps += other.backend_qps;
         self.guessed_qps += other.guessed_qps;
         self.elastic_iterations += other.elastic_iterations;
         self.soc_iterations += other.soc_iterations;

@@ -73,6 +73,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             .qp_tight
             .solve(&self.pv, &self.g, &self.asm.a, &self.asm.b);
         res.qp_iterations += self.qp_tight.iterations();
+        res.backend_qps += 1;
         if status != QpStatus::Solved {
             return false;
         }

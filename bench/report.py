@@ -1,6 +1,6 @@
 """Tables of the side-by-side solver benchmark (bench/compare.sh).
 
-    python bench/report.py --ours OURS.json --ipopt IPOPT.json [--bench-log FILE]
+    python bench/report.py --ours OURS.json --ipopt IPOPT.json [--bicycle BICYCLE.json]
                            [--command CMD] [--load-before L] [--load-after L]
                            [--docs docs/performance.md]
 
@@ -8,7 +8,10 @@ OURS.json is written by `solver-bench` (bench/src/main.rs), IPOPT.json by
 codegen/bench_ipopt.py on the instances solver-bench wrote. Prints, per robot x controller and
 overall, the median and p99 wall time per solver (our SQP and RTI: median over the replays of
 each instance; IPOPT warm and cold: IPOPT's t_wall_total, median over its repeats), the ratios
-IPOPT / ours, and the agreement of the first input u0 where both solvers succeeded. With --docs
+IPOPT / ours, and the agreement of the first input u0 where both solvers succeeded; then our
+cold solves against our warm ones, the QP time per SQP iteration per backend and each phase's
+share of the solve time (from the replay with the solver's timers on), and with --bicycle
+BICYCLE.json (solver-bench --bicycle) the same for the bicycle example. With --docs
 the same text replaces the section "Solvers side by side (closed-loop instances)" of that file,
 or is appended when the file has no such section; the rest of the file is left as it is.
 """

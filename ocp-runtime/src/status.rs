@@ -1,5 +1,6 @@
 //! Outcome of a solve: status, residuals, counters, and input errors.
 
+use crate::timers::PhaseTimes;
 use std::time::Duration;
 use thiserror::Error;
 
@@ -143,6 +144,9 @@ pub struct SolveResult {
     pub sqp_iterations: usize,
     /// Interior-point iterations summed over all QPs.
     pub qp_iterations: usize,
+    /// QPs handed to the QP backend (normal, elastic, second-order-correction and tighter
+    /// QPs), whatever their outcome.
+    pub backend_qps: usize,
     /// QPs answered from a guessed active set without the interior-point solver
     /// ([`SqpSettings::qp_active_set_guess`](crate::SqpSettings::qp_active_set_guess)).
     pub guessed_qps: usize,
@@ -171,6 +175,9 @@ pub struct SolveResult {
     pub kkt: KktResiduals,
     /// Wall time of the call.
     pub solve_time: Duration,
+    /// Wall time and entries per phase of the call, restarts included; all zero unless
+    /// [`SqpSettings::timers`](crate::SqpSettings::timers) is on.
+    pub phases: PhaseTimes,
 }
 
 impl SolveResult {
@@ -181,6 +188,7 @@ impl SolveResult {
             input_error: None,
             sqp_iterations: 0,
             qp_iterations: 0,
+            backend_qps: 0,
             guessed_qps: 0,
             elastic_iterations: 0,
             soc_iterations: 0,
@@ -191,6 +199,7 @@ impl SolveResult {
             objective: f64::INFINITY,
             kkt: KktResiduals::unknown(),
             solve_time: Duration::ZERO,
+            phases: PhaseTimes::default(),
         }
     }
 
@@ -198,6 +207,7 @@ impl SolveResult {
     pub(crate) fn add_work(&mut self, other: &SolveResult) {
         self.sqp_iterations += other.sqp_iterations;
         self.qp_iterations += other.qp_iterations;
+        self.backend_qps += other.backend_qps;
         self.guessed_qps += other.guessed_qps;
         self.elastic_iterations += other.elastic_iterations;
         self.soc_iterations += other.soc_iterations;

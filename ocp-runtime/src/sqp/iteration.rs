@@ -10,6 +10,7 @@ use crate::nlp::Nlp;
 use crate::qp::{QpBackend, QpStatus};
 use crate::settings::{HessianMode, SqpMode};
 use crate::status::{InputError, SolveResult, SolveStatus};
+use crate::timers::{timed, Phase};
 use std::time::Instant;
 
 /// A normal step accepted at less than this length raises the step regularisation.
@@ -61,6 +62,9 @@ struct IterationState {
     /// The next iteration goes straight to the elastic QP: the line search of a normal step
     /// failed at an infeasible iterate.
     force_elastic: bool,
+    /// The next iteration goes straight to the elastic QP too: in a cold solve, the last
+    /// elastic QP could not meet the linearised constraints (see `stays_elastic`).
+    stay_elastic: bool,
     /// Consecutive blind full steps (see [`SqpSolver::diverging`]).
     blind_steps: usize,
 }
@@ -77,6 +81,7 @@ impl IterationState {
             short_steps: 0,
             reg: 0.0,
             force_elastic: false,
+            stay_elastic: false,
             blind_steps: 0,
         }
     }
@@ -105,6 +110,7 @@ enum StepOutcome {
 impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// Runs one start from the stored iterate (or the initial guess) until a verdict.
     pub(super) fn solve_inner(&mut self, t0: Instant) -> SolveResult {
+        let cold = !self.warm;
         let mut res = SolveResult::empty(SolveStatus::MaxIterations);
         if let Err(e) = self.begin_start() {
             return SolveResult::invalid(e);
@@ -139,7 +145,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 res.status = SolveStatus::NumericalError;
                 return res;
             };
-            let normal = if it.force_elastic {
+            let normal = if it.force_elastic || it.stay_elastic {
                 QpStatus::Failed
             } else {
                 self.solve_normal_qp(false, &mut res)
@@ -148,7 +154,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             let elastic = normal != QpStatus::Solved;
             let theta_lin = if elastic {
                 it.force_elastic = false;
-                self.elastic_qp(&it, decoupled, &mut res)
+                timed!(self.clock => Phase::ElasticQp; self.elastic_qp(&it, decoupled, &mut res))
             } else {
                 Some(0.0)
             };
@@ -159,6 +165,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 res.status = SolveStatus::NumericalError;
                 return res;
             };
+            it.stay_elastic = cold && elastic && theta_lin > self.settings.tol_feasibility;
             // Convergence with the QP multipliers at the current point.
             let kkt_qp = self.residuals(true);
             if full && self.converged(&kkt_qp) {
@@ -172,6 +179,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 match self.judge_elastic(&mut it, theta, theta_lin) {
                     ElasticVerdict::Step => {}
                     ElasticVerdict::Restarted => {
+                        it.stay_elastic = false;
                         if !self.eval_first_order() {
                             res.status = SolveStatus::NumericalError;
                             return res;
@@ -253,25 +261,32 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             HessianMode::Exact => &self.lam,
             HessianMode::GaussNewton => &self.zeros,
         };
-        self.nlp.hessian(&self.z, 1.0, lam, &mut self.hess);
+        timed!(self.clock => Phase::Hessian; self.nlp.hessian(&self.z, 1.0, lam, &mut self.hess));
         if !all_finite(&self.hess) {
             return None;
         }
         let decoupled = st.decouple_bounds && it.short_steps < DECOUPLING_SHORT_STEPS;
+        timed!(self.clock => Phase::Assembly; self.assemble(decoupled, it.reg));
+        Some(decoupled)
+    }
+
+    /// The convexified Hessian (decoupled at the bounds, shifted by `reg`) and the normal QP's
+    /// data.
+    fn assemble(&mut self, decoupled: bool, reg: f64) {
         let on_bound: &[bool] = if decoupled {
             self.mark_on_bound();
             &self.on_bound
         } else {
             &[]
         };
+        let min_eigenvalue = self.settings.min_eigenvalue;
         self.conv
-            .convexify_decoupled(&self.hess, on_bound, st.min_eigenvalue, &mut self.pv);
-        if it.reg > 0.0 {
-            self.conv.shift_diagonal(&mut self.pv, it.reg);
+            .convexify_decoupled(&self.hess, on_bound, min_eigenvalue, &mut self.pv);
+        if reg > 0.0 {
+            self.conv.shift_diagonal(&mut self.pv, reg);
         }
         self.asm
             .fill(&self.z, &self.c, &self.jac, &self.lo, &self.up);
-        Some(decoupled)
     }
 
     /// Solves the elastic QP; the step goes to `d` and the dual to `lq`. Returns the
@@ -296,6 +311,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             .qp_el
             .solve(&self.pv, &self.asm.q_el, &self.asm.a_el, &self.asm.b_el);
         res.qp_iterations += self.qp_el.iterations();
+        res.backend_qps += 1;
         res.elastic_iterations += 1;
         if status != QpStatus::Solved {
             return None;
@@ -404,10 +420,15 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     ) -> StepOutcome {
         let st = self.settings;
         let f_start = self.f;
-        let mut alpha = self.line_search(it.nu, theta, theta_lin, elastic, res);
-        if alpha.is_none() && !elastic && self.tight_step(res) {
+        let mut alpha = timed!(self.clock => Phase::LineSearch;
+            self.line_search(it.nu, theta, theta_lin, elastic, res));
+        if alpha.is_none()
+            && !elastic
+            && timed!(self.clock => Phase::BackendQp; self.tight_step(res))
+        {
             it.nu = it.nu.max(PENALTY_MARGIN * self.qp_multiplier_max());
-            alpha = self.line_search(it.nu, theta, theta_lin, elastic, res);
+            alpha = timed!(self.clock => Phase::LineSearch;
+                self.line_search(it.nu, theta, theta_lin, elastic, res));
         }
         let Some(alpha) = alpha else {
             if elastic {

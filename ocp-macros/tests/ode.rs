@@ -11,9 +11,9 @@ use common::{ad, check_fn, close, uniform, Oracle, Point, H};
 use num_dual::DualNum;
 use ocp::model::{OcpModel, StageArgs, StageFn};
 use ocp::{OcpSolver, SqpSettings};
+use problems::double_integrator::DiOurs;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
-use problems::double_integrator::DiOurs;
 use specs::DiEuler;
 use std::f64::consts::PI;
 

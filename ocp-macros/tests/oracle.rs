@@ -7,9 +7,9 @@ mod specs;
 use common::{check_fn, uniform, Oracle, Point, H};
 use num_dual::DualNum;
 use ocp::model::{OcpModel, StageArgs, StageFn};
-use rand::rngs::StdRng;
 use problems::double_integrator::DiOurs;
 use problems::unicycle::UniOurs;
+use rand::rngs::StdRng;
 use specs::{DiEuler, Everything};
 
 const POINTS: usize = 1000;

@@ -68,9 +68,9 @@ def main():
         "",
         f"`tests/benches/derivatives.rs` (criterion 0.7): the functions `ocp!` generates for "
         f"`DiOurs` and `UniOurs` (called through the concrete type, as the solver does) against "
-        f"their CasADi 3.8.2 C twins (`codegen/generated/*.c`, compiled by `tests/build.rs` with "
-        f"the system C compiler at -{level} through `CASADI_TWINS_OPT`; the test build keeps "
-        f"-O0), on the same {POINTS} random points per spec (ranges of `tests/src/sample.rs`). "
+        f"their CasADi 3.8.2 C twins (`codegen/twins/<spec>/<spec>.c`, compiled by `Twin` with "
+        f"the system C compiler at -{level} through `CASADI_TWINS_OPT`; the tests keep -O0), on "
+        f"the same {POINTS} random points per spec (the twin's check ranges). "
         "Time per call = criterion's median time per iteration / "
         f"{POINTS}. The outputs differ in form: the macro writes the sparse nonzeros (Jacobian) "
         "and the sparse lower triangle (Hessian), the C twins dense matrices (the dense "

@@ -114,38 +114,3 @@ fn timers_charge_the_whole_multistart_to_restarts() {
     assert!(t.count(Phase::ElasticQp) > 0, "{t:?}");
     assert!(t.total() <= r.solve_time);
 }
-
-/// In a cold solve, an elastic QP that cannot meet the linearised constraints sends the next
-/// iteration straight to the elastic QP; a warm solve asks the normal QP every time.
-#[test]
-fn a_cold_solve_stays_elastic_while_the_linearisation_is_inconsistent() {
-    let settings = SqpSettings::builder()
-        .timers(true)
-        .multistart(crate::Multistart::Off)
-        .build()
-        .unwrap();
-    let mut s = OcpSolver::new(Di(Kind::Dcbf), settings).unwrap();
-    s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
-    s.set_params(&Di(Kind::Dcbf).params([6.0, 0.0], 0.1))
-        .unwrap();
-    for k in 0..=common::N {
-        for i in 0..common::M {
-            let o = if i == 0 {
-                [0.9, 0.0, 0.3]
-            } else {
-                [-20.0, 10.0 * i as f64, 0.3]
-            };
-            s.set_obstacle(k, i, &o).unwrap();
-        }
-    }
-    let normal_qps = |r: &SolveResult| {
-        r.phases.count(Phase::GuessedQp) + r.phases.count(Phase::FailedGuess) - r.soc_iterations
-    };
-    let cold = s.solve();
-    assert_eq!(cold.status, SolveStatus::Infeasible, "{cold:?}");
-    assert!(cold.elastic_iterations > 2, "{cold:?}");
-    assert!(normal_qps(&cold) < cold.elastic_iterations, "{cold:?}");
-    let warm = s.solve();
-    assert_eq!(warm.status, SolveStatus::Infeasible, "{warm:?}");
-    assert!(normal_qps(&warm) + 1 >= warm.elastic_iterations, "{warm:?}");
-}

@@ -62,9 +62,6 @@ struct IterationState {
     /// The next iteration goes straight to the elastic QP: the line search of a normal step
     /// failed at an infeasible iterate.
     force_elastic: bool,
-    /// The next iteration goes straight to the elastic QP too: in a cold solve, the last
-    /// elastic QP could not meet the linearised constraints (see `stays_elastic`).
-    stay_elastic: bool,
     /// Consecutive blind full steps (see [`SqpSolver::diverging`]).
     blind_steps: usize,
 }
@@ -81,7 +78,6 @@ impl IterationState {
             short_steps: 0,
             reg: 0.0,
             force_elastic: false,
-            stay_elastic: false,
             blind_steps: 0,
         }
     }
@@ -110,7 +106,6 @@ enum StepOutcome {
 impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// Runs one start from the stored iterate (or the initial guess) until a verdict.
     pub(super) fn solve_inner(&mut self, t0: Instant) -> SolveResult {
-        let cold = !self.warm;
         let mut res = SolveResult::empty(SolveStatus::MaxIterations);
         if let Err(e) = self.begin_start() {
             return SolveResult::invalid(e);
@@ -145,7 +140,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 res.status = SolveStatus::NumericalError;
                 return res;
             };
-            let normal = if it.force_elastic || it.stay_elastic {
+            let normal = if it.force_elastic {
                 QpStatus::Failed
             } else {
                 self.solve_normal_qp(false, &mut res)
@@ -165,7 +160,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 res.status = SolveStatus::NumericalError;
                 return res;
             };
-            it.stay_elastic = cold && elastic && theta_lin > self.settings.tol_feasibility;
             // Convergence with the QP multipliers at the current point.
             let kkt_qp = self.residuals(true);
             if full && self.converged(&kkt_qp) {
@@ -179,7 +173,6 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 match self.judge_elastic(&mut it, theta, theta_lin) {
                     ElasticVerdict::Step => {}
                     ElasticVerdict::Restarted => {
-                        it.stay_elastic = false;
                         if !self.eval_first_order() {
                             res.status = SolveStatus::NumericalError;
                             return res;

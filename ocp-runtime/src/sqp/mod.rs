@@ -45,12 +45,6 @@
 //! loses rank there) without being a minimiser. The second time, the solve ends with
 //! [`SolveStatus::Infeasible`]; so does a failed line search in elastic mode.
 //!
-//! In a cold solve (one that starts from the NLP's initial guess), an elastic QP whose
-//! linearised violation stays above the feasibility tolerance sends the next iteration
-//! straight to the elastic QP, without asking the normal QP first: at the next point the
-//! normal QP is most often infeasible too, and the QP backend takes as long to prove that as
-//! to solve the elastic QP. A warm solve asks the normal QP in every iteration.
-//!
 //! A solve stopped by the iteration or time limit at an infeasible iterate returns instead the
 //! feasible iterate with the lowest objective seen since its start, if there was one (`best`).
 //!

@@ -81,8 +81,9 @@ def compile_shared(out, name, tmp):
     return so, r.stderr.count("warning:")
 
 
-def inputs_for(F, sampler, rng):
-    """Random inputs of Function `F`: stage arguments in the check ranges, or an NLP point."""
+def inputs_for(F, sampler, ranges, rng):
+    """Random inputs of Function `F`: stage arguments within `ranges` (the sampler's check
+    ranges), or an NLP point."""
     names = [F.name_in(i) for i in range(F.n_in())]
     if names[:2] == ["z", "P"]:
         L = sampler.L
@@ -93,7 +94,7 @@ def inputs_for(F, sampler, rng):
             ins += [np.array([rng.uniform(0.5, 2.0)]), rng.uniform(-1.0, 1.0, F.numel_in(3))]
         return ins
     nout = F.numel_in(5) if F.n_in() == 6 else None
-    return sampling.stage_point(rng, sampler.check_ranges(), nout)
+    return sampling.stage_point(rng, ranges, nout)
 
 
 def check(out, name, fns, sampler):
@@ -103,13 +104,14 @@ def check(out, name, fns, sampler):
         so, warnings = compile_shared(out, name, tmp)
         lib = ctypes.CDLL(so)
         rng = np.random.default_rng(7)
+        ranges = sampler.check_ranges()
         worst, count = 0.0, 0
         for F in fns:
             cf = CFunction(lib, F.name())
             if (cf.rows, cf.cols) != F.size_out(0):
                 raise RuntimeError(f"{F.name()}: C shape {(cf.rows, cf.cols)}")
             for _ in range(POINTS):
-                ins = inputs_for(F, sampler, rng)
+                ins = inputs_for(F, sampler, ranges, rng)
                 ref = np.array(F(*ins).full())
                 got = cf(*ins)
                 err = float(np.max(np.abs(ref - got) / (1 + np.abs(ref)))) if ref.size else 0.0

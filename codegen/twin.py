@@ -124,25 +124,30 @@ def c_name(key, prefix=""):
     return prefix + key.replace(":", "_")
 
 
+def functions_with_outputs(export):
+    """`(key, symbols, outputs)` of every exported function with at least one output, each
+    built on fresh symbols `x, u, p, s, o`."""
+    names = leaf_names(export)
+    for function in export["functions"]:
+        sym = symbols(export)
+        val = build(function, sym, names)
+        if val.shape[0]:
+            yield function_key(function), sym, val
+
+
 def stage_functions(export, prefix=""):
     """Dict: function key -> (value, jac, hess) `casadi.Function`s, for every function with
     at least one output, named `c_name(key, prefix)` and that name plus `_jac` and `_hess`.
     Inputs `x, u, p, s, o`; the Hessian also takes `w`."""
-    names = leaf_names(export)
     out = {}
-    for function in export["functions"]:
-        sym = symbols(export)
-        val = build(function, sym, names)
+    for key, sym, val in functions_with_outputs(export):
         nout = val.shape[0]
-        if nout == 0:
-            continue
         x, u = sym["x"], sym["u"]
         xu = ca.vertcat(x, u)
         w = ca.SX.sym("w", nout)
         jac = ca.densify(ca.jacobian(val, xu))
         hess = ca.densify(ca.hessian(ca.dot(w, val), xu)[0])
         ins = [sym[k] for k in LEAVES]
-        key = function_key(function)
         base = c_name(key, prefix)
         out[key] = (
             ca.Function(base, ins, [val], list(LEAVES), ["value"]),
@@ -212,15 +217,8 @@ class Nlp:
     def __init__(self, export):
         self.export = export
         L = self.L = Layout(export)
-        names = leaf_names(export)
-        self.fn = {}
-        for function in export["functions"]:
-            sym = symbols(export)
-            val = build(function, sym, names)
-            if val.shape[0]:
-                ins = [sym[k] for k in LEAVES]
-                self.fn[function_key(function)] = ca.Function(
-                    function_key(function).replace(":", "_"), ins, [val])
+        self.fn = {key: ca.Function(c_name(key), [sym[k] for k in LEAVES], [val])
+                   for key, sym, val in functions_with_outputs(export)}
         self.z = ca.SX.sym("z", L.n)
         self.P = ca.SX.sym("P", L.nP)
         self.p = self.P[L.nx:L.nx + L.np]

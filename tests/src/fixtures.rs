@@ -129,6 +129,71 @@ pub struct FixtureReport {
 }
 
 impl FixtureReport {
+    /// The report of the outcomes of a model's `instances` fixtures, in instance order, with
+    /// the failures of the `known_gaps` set apart and the gaps that passed listed as stale.
+    fn tally(
+        model: &str,
+        instances: usize,
+        mut outcomes: Vec<Outcome>,
+        known_gaps: &[usize],
+    ) -> Self {
+        outcomes.sort_by_key(|o| o.id);
+        let mut rep = FixtureReport {
+            model: model.to_string(),
+            instances,
+            ..Default::default()
+        };
+        for o in outcomes {
+            rep.max_eval_err = rep.max_eval_err.max(o.eval_err);
+            if let Some(k) = o.kkt_ipopt {
+                rep.max_kkt_ipopt = rep.max_kkt_ipopt.max(k);
+            }
+            if o.restarted {
+                rep.restarted += 1;
+            }
+            rep.failures.extend(
+                o.other_failures
+                    .into_iter()
+                    .map(|what| InstanceFailure { id: o.id, what }),
+            );
+            let known = known_gaps.contains(&o.id);
+            match o.verdict {
+                Verdict::Agreed(du) => {
+                    rep.agreed += 1;
+                    rep.max_du_agreed = rep.max_du_agreed.max(du);
+                }
+                Verdict::OtherMinimum { kkt, lower, text } => {
+                    rep.other_minimum += 1;
+                    rep.other_lower += usize::from(lower);
+                    rep.max_kkt_other = rep.max_kkt_other.max(kkt);
+                    rep.notes.push(format!("other minimum: {text}"));
+                }
+                Verdict::InfeasibleAgreed => rep.infeasible_agreed += 1,
+                Verdict::FeasibleAfterAll(text) => {
+                    rep.feasible_after_all += 1;
+                    rep.notes.push(format!("feasible after all: {text}"));
+                }
+                Verdict::Skipped => rep.skipped += 1,
+                Verdict::Failed(what) => {
+                    let f = InstanceFailure { id: o.id, what };
+                    if known {
+                        rep.known_gaps.push(f);
+                    } else {
+                        rep.failures.push(f);
+                    }
+                }
+            }
+        }
+        let mut listed = known_gaps.to_vec();
+        listed.sort_unstable();
+        listed.dedup();
+        rep.stale_gaps = listed
+            .into_iter()
+            .filter(|id| !rep.known_gaps.iter().any(|k| k.id == *id))
+            .collect();
+        rep
+    }
+
     /// Whether every instance passed and no known gap closed.
     pub fn passed(&self) -> bool {
         self.failures.is_empty() && self.stale_gaps.is_empty()
@@ -508,61 +573,8 @@ pub fn check_fixtures<M: OcpModel + Sync + ?Sized>(
     if let Some(e) = first_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
         return Err(e);
     }
-    let mut outcomes = done.into_inner().unwrap_or_else(|e| e.into_inner());
-    outcomes.sort_by_key(|o| o.id);
-    let mut rep = FixtureReport {
-        model: man.name.clone(),
-        instances: fx.instances.len(),
-        ..Default::default()
-    };
-    for o in outcomes {
-        rep.max_eval_err = rep.max_eval_err.max(o.eval_err);
-        if let Some(k) = o.kkt_ipopt {
-            rep.max_kkt_ipopt = rep.max_kkt_ipopt.max(k);
-        }
-        if o.restarted {
-            rep.restarted += 1;
-        }
-        rep.failures.extend(
-            o.other_failures
-                .into_iter()
-                .map(|what| InstanceFailure { id: o.id, what }),
-        );
-        let known = check.known_gaps.contains(&o.id);
-        match o.verdict {
-            Verdict::Agreed(du) => {
-                rep.agreed += 1;
-                rep.max_du_agreed = rep.max_du_agreed.max(du);
-            }
-            Verdict::OtherMinimum { kkt, lower, text } => {
-                rep.other_minimum += 1;
-                rep.other_lower += usize::from(lower);
-                rep.max_kkt_other = rep.max_kkt_other.max(kkt);
-                rep.notes.push(format!("other minimum: {text}"));
-            }
-            Verdict::InfeasibleAgreed => rep.infeasible_agreed += 1,
-            Verdict::FeasibleAfterAll(text) => {
-                rep.feasible_after_all += 1;
-                rep.notes.push(format!("feasible after all: {text}"));
-            }
-            Verdict::Skipped => rep.skipped += 1,
-            Verdict::Failed(what) => {
-                let f = InstanceFailure { id: o.id, what };
-                if known {
-                    rep.known_gaps.push(f);
-                } else {
-                    rep.failures.push(f);
-                }
-            }
-        }
-    }
-    let mut listed = check.known_gaps.clone();
-    listed.sort_unstable();
-    listed.dedup();
-    rep.stale_gaps = listed
-        .into_iter()
-        .filter(|id| !rep.known_gaps.iter().any(|k| k.id == *id))
-        .collect();
+    let outcomes = done.into_inner().unwrap_or_else(|e| e.into_inner());
+    let mut rep = FixtureReport::tally(&man.name, fx.instances.len(), outcomes, &check.known_gaps);
     rep.time = start.elapsed();
     if rep.passed() {
         Ok(rep)

@@ -5,7 +5,7 @@ use crate::convexify::Convexifier;
 use crate::qp::QpAssembly;
 use crate::test_common as common;
 use crate::{Nlp, OcpNlp, OcpSolver, SqpSettings};
-use common::{crowd, set_crowd, step, Di, Kind};
+use common::{crowd, human_ahead, set_crowd, step, Di, Kind};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -141,24 +141,10 @@ fn repeated_solves_allocation_count() {
 /// An infeasible hard CBF (a human right ahead of a robot moving at 1 m/s), solved cold each
 /// time: the first start and the four restarts of the multistart end `Infeasible`, and the
 /// verdict's iterate is restored, all without allocating (Clarabel's one allocation per QP
-/// aside; the cold first start skips the normal QPs of its elastic phase, so fewer QPs go to
-/// Clarabel than the iterations suggest).
+/// aside, counted by `SolveResult::backend_qps`).
 #[test]
 fn multistart_allocation_count() {
-    let mut s = OcpSolver::new(Di(Kind::Dcbf), SqpSettings::default()).unwrap();
-    s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
-    s.set_params(&Di(Kind::Dcbf).params([6.0, 0.0], 0.1))
-        .unwrap();
-    for k in 0..=common::N {
-        for i in 0..common::M {
-            let o = if i == 0 {
-                [0.9, 0.0, 0.3]
-            } else {
-                [-20.0, 10.0 * i as f64, 0.3]
-            };
-            s.set_obstacle(k, i, &o).unwrap();
-        }
-    }
+    let mut s = human_ahead(Kind::Dcbf, SqpSettings::default());
     let run = |s: &mut OcpSolver<Di>| {
         s.reset_warm_start();
         let r = s.solve();

@@ -5,7 +5,7 @@ use crate::test_common as common;
 
 use crate::timers::tests::reads;
 use crate::{OcpSolver, Phase, PhaseTimes, SolveResult, SolveStatus, SqpSettings};
-use common::{crowd, set_crowd, step, Di, Kind};
+use common::{crowd, human_ahead, set_crowd, step, Di, Kind};
 use std::time::Duration;
 
 /// Eight closed-loop steps of the crowd, the first one cold; the result of each solve.
@@ -87,20 +87,7 @@ fn timers_on_count_every_phase_within_the_solve_time() {
 #[test]
 fn timers_charge_the_whole_multistart_to_restarts() {
     let settings = timers(true);
-    let mut s = OcpSolver::new(Di(Kind::Dcbf), settings).unwrap();
-    s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
-    s.set_params(&Di(Kind::Dcbf).params([6.0, 0.0], 0.1))
-        .unwrap();
-    for k in 0..=common::N {
-        for i in 0..common::M {
-            let o = if i == 0 {
-                [0.9, 0.0, 0.3]
-            } else {
-                [-20.0, 10.0 * i as f64, 0.3]
-            };
-            s.set_obstacle(k, i, &o).unwrap();
-        }
-    }
+    let mut s = human_ahead(Kind::Dcbf, settings);
     let r = s.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
     let t = &r.phases;

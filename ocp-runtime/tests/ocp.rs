@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{crowd, set_crowd, step, Di, Kind, M, N};
+use common::{crowd, human_ahead, set_crowd, step, Di, Kind, M, N};
 use ocp_runtime::{
     Constraint, ConstraintSide, InputError, Nlp, OcpNlp, OcpSolver, SolveStatus, SqpMode,
     SqpSettings, Violation,
@@ -179,15 +179,15 @@ fn ocp_solutions_satisfy_kkt_and_model() {
 /// row needs h(x_1) >= 0.27 but braking at a_max still loses 0.18 m, so h(x_1) <= 0.12.
 #[test]
 fn unsatisfiable_hard_cbf_is_infeasible_and_soft_is_solved() {
-    let mut hard = human_ahead(Kind::Dcbf);
+    let mut hard = human_ahead(Kind::Dcbf, SqpSettings::default());
     let r = hard.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
     assert!(r.kkt.feasibility > 1e-3);
     // D-GCBF is hard too: h(x_1) >= 0.7 * 0.3 cannot hold either.
-    let mut ours = human_ahead(Kind::Ours);
+    let mut ours = human_ahead(Kind::Ours, SqpSettings::default());
     let r = ours.solve();
     assert_eq!(r.status, SolveStatus::Infeasible, "{r:?}");
-    let mut soft = human_ahead(Kind::Scmpc);
+    let mut soft = human_ahead(Kind::Scmpc, SqpSettings::default());
     let r = soft.solve();
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     assert!(soft.slacks().iter().any(|&z| z > 1e-3));
@@ -771,28 +771,9 @@ fn the_initial_distance_is_the_smallest_stage_zero_barrier() {
     assert_eq!(dcbf.initial_distance(), None);
 }
 
-/// A robot at 1 m/s with one human 0.9 m right ahead (the hard D-CBF cannot hold) and the
-/// other obstacles far off.
-fn human_ahead(kind: Kind) -> OcpSolver<Di> {
-    let mut s = solver(kind, SqpSettings::default());
-    s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
-    s.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
-    for k in 0..=N {
-        for i in 0..M {
-            let o = if i == 0 {
-                [0.9, 0.0, 0.3]
-            } else {
-                [-20.0, 10.0 * i as f64, 0.3]
-            };
-            s.set_obstacle(k, i, &o).unwrap();
-        }
-    }
-    s
-}
-
 #[test]
 fn an_infeasible_solve_names_its_worst_violated_constraint() {
-    let mut hard = human_ahead(Kind::Dcbf);
+    let mut hard = human_ahead(Kind::Dcbf, SqpSettings::default());
     let r = hard.solve();
     assert_eq!(r.status, SolveStatus::Infeasible);
     let v = hard
@@ -821,7 +802,7 @@ fn an_infeasible_solve_names_its_worst_violated_constraint() {
 
 #[test]
 fn a_solved_point_violates_nothing_and_reports_its_soft_penalty() {
-    let mut soft = human_ahead(Kind::Scmpc);
+    let mut soft = human_ahead(Kind::Scmpc, SqpSettings::default());
     assert_eq!(soft.solve().status, SolveStatus::Solved);
     assert_eq!(soft.worst_violation(), None);
     // The human cannot be avoided: slacks are active and the penalty is not exact.

@@ -4,7 +4,7 @@
 
 use ocp_runtime::{
     Bound, FnInfo, ModelLayout, OcpModel, OcpSolver, Pattern, Safety, SafetyKind, Scalar,
-    SlackNorm, StageArgs, StageFn,
+    SlackNorm, SqpSettings, StageArgs, StageFn,
 };
 
 pub const N: usize = 10;
@@ -379,6 +379,25 @@ pub fn set_crowd<Mo: OcpModel>(s: &mut OcpSolver<Mo>, crowd: &[Walker], t: f64, 
             s.set_obstacle(k, i, &o).unwrap();
         }
     }
+}
+
+/// A robot at 1 m/s with one human 0.9 m right ahead (the hard D-CBF cannot hold) and the
+/// other obstacles far off, in a solver of model `kind` with `settings`.
+pub fn human_ahead(kind: Kind, settings: SqpSettings) -> OcpSolver<Di> {
+    let mut s = OcpSolver::new(Di(kind), settings).unwrap();
+    s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
+    s.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
+    for k in 0..=N {
+        for i in 0..M {
+            let o = if i == 0 {
+                [0.9, 0.0, 0.3]
+            } else {
+                [-20.0, 10.0 * i as f64, 0.3]
+            };
+            s.set_obstacle(k, i, &o).unwrap();
+        }
+    }
+    s
 }
 
 /// Exact double-integrator step.

@@ -21,6 +21,14 @@ const REGULARIZATION_FACTOR: f64 = 10.0;
 const STALL_DECREASE: f64 = 1e-3;
 /// Consecutive stalled elastic iterations after which the violation counts as minimised.
 const STALL_ITERATIONS: usize = 10;
+/// An elastic iteration at the largest weight is flat when its QP predicts that a full step
+/// lowers the violation by less than this fraction.
+const FLAT_DECREASE: f64 = 1e-2;
+/// Consecutive flat elastic iterations after which the violation counts as minimised.
+const FLAT_ITERATIONS: usize = 3;
+/// A flat iteration counts only while the violation the QP predicts stays above this multiple
+/// of the feasibility tolerance: near the tolerance a slow approach is still an approach.
+const FLAT_FLOOR: f64 = 1e2;
 /// Consecutive line searches that shorten the step after which bound decoupling is switched
 /// off for the rest of the solve (see [`crate::SqpSettings::decouple_bounds`]).
 const DECOUPLING_SHORT_STEPS: usize = 5;
@@ -53,6 +61,8 @@ struct IterationState {
     pushed: bool,
     /// Consecutive elastic iterations without relative progress of the violation.
     stall: usize,
+    /// Consecutive flat elastic iterations (see `FLAT_DECREASE`).
+    flat: usize,
     /// Violation at the previous elastic iteration (`INFINITY` outside the elastic phase).
     theta_prev: f64,
     /// Consecutive line searches that shortened the step while bounds were decoupled.
@@ -74,6 +84,7 @@ impl IterationState {
             w_el: ELASTIC_PENALTY,
             pushed: false,
             stall: 0,
+            flat: 0,
             theta_prev: f64::INFINITY,
             short_steps: 0,
             reg: 0.0,
@@ -332,6 +343,10 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             0
         };
         it.theta_prev = theta;
+        let flat = it.w_el >= ELASTIC_PENALTY_MAX
+            && theta - theta_lin <= FLAT_DECREASE * theta
+            && theta_lin > FLAT_FLOOR * st.tol_feasibility;
+        it.flat = if flat { it.flat + 1 } else { 0 };
         if inf_violation(&self.c, self.shape.m_eq) > st.tol_feasibility {
             let (vs, vc) = self.violation_kkt(it.w_el);
             let jscale = self.jac.iter().fold(1.0f64, |a, v| a.max(v.abs()));
@@ -342,8 +357,11 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
             // matters in the elastic QP (largest weight).
             let no_decrease =
                 it.w_el >= ELASTIC_PENALTY_MAX && theta - theta_lin <= 1e-6 * theta.max(1.0);
+            // The QP keeps predicting almost no decrease: the violation is close to
+            // stationary, if not to the first-order tolerance above.
+            let flat = it.flat >= FLAT_ITERATIONS;
             let stalled = it.stall >= STALL_ITERATIONS;
-            if kkt_point || no_decrease || stalled {
+            if kkt_point || no_decrease || flat || stalled {
                 if it.pushed || !st.infeasibility_restart {
                     return ElasticVerdict::Infeasible;
                 }
@@ -357,6 +375,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 it.nu = PENALTY_INIT;
                 it.w_el = ELASTIC_PENALTY;
                 it.stall = 0;
+                it.flat = 0;
                 it.theta_prev = f64::INFINITY;
                 return ElasticVerdict::Restarted;
             }
@@ -372,6 +391,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
     /// penalty again.
     fn leave_elastic(&mut self, it: &mut IterationState) {
         it.stall = 0;
+        it.flat = 0;
         if it.theta_prev.is_finite() {
             it.nu = PENALTY_INIT;
         }

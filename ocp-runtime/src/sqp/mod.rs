@@ -188,7 +188,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 .qp_active_set_guess
                 .and_then(|k| ActiveSetQp::new(&s, k)),
             yg: vec![0.0; m + nl + nu],
-            qp: B::create(s, QpRequest::of(&settings), backend),
+            qp: B::create(s, QpRequest::normal(&settings), backend),
             qp_el: B::create(s_el, QpRequest::of(&settings), backend),
             conv,
             asm,

@@ -17,6 +17,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+/// Interior-point iterations of one QP before it counts as failed.
+const QP_MAX_ITER: u32 = 100;
+
 /// No deadline, in [`Deadline`]'s encoding.
 const NO_DEADLINE: u64 = u64::MAX;
 
@@ -108,7 +111,7 @@ impl ClarabelQp {
             .verbose(false)
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
-            .max_iter(r.max_iter)
+            .max_iter(QP_MAX_ITER)
             .tol_gap_abs(r.tol)
             .tol_gap_rel(r.tol)
             .tol_feas(r.tol)
@@ -259,10 +262,6 @@ mod tests {
 
     /// min x1^2 + x2^2 - x1  s.t.  x1 + x2 >= 1 (as `-x1 - x2 + s = -1`, `s >= 0`).
     fn small_qp(timed: bool, settings: &ClarabelSettings) -> ClarabelQp {
-        small_qp_within(crate::qp::QP_MAX_ITER, timed, settings)
-    }
-
-    fn small_qp_within(max_iter: u32, timed: bool, settings: &ClarabelSettings) -> ClarabelQp {
         let structure = QpStructure {
             n: 2,
             m: 1,
@@ -273,11 +272,7 @@ mod tests {
             n_zero: 0,
             n_nonneg: 1,
         };
-        let request = QpRequest {
-            tol: 1e-9,
-            timed,
-            max_iter,
-        };
+        let request = QpRequest { tol: 1e-9, timed };
         ClarabelQp::create(structure, request, settings)
     }
 
@@ -296,16 +291,6 @@ mod tests {
         assert!((qp.primal()[0] - 0.75).abs() < 1e-6, "{:?}", qp.primal());
         qp.set_deadline(Some(Instant::now() + Duration::from_secs(3600)));
         assert_eq!(solve(&mut qp), QpStatus::Solved);
-    }
-
-    #[test]
-    fn a_solve_stops_at_the_requested_iteration_limit() {
-        let mut qp = small_qp_within(2, false, &ClarabelSettings::default());
-        assert_eq!(solve(&mut qp), QpStatus::Failed);
-        assert_eq!(qp.iterations(), 2);
-        let mut qp = small_qp_within(crate::qp::NORMAL_QP_MAX_ITER, false, &Default::default());
-        assert_eq!(solve(&mut qp), QpStatus::Solved);
-        assert!(qp.iterations() > 2, "{}", qp.iterations());
     }
 
     #[test]

@@ -60,39 +60,15 @@ pub struct QpRequest {
     /// Whether the solves will be given deadlines ([`QpBackend::set_deadline`]); a backend may
     /// skip the bookkeeping of a time limit otherwise.
     pub timed: bool,
-    /// Iterations of the backend's method (interior-point iterations for Clarabel) after
-    /// which a solve stops and reports [`QpStatus::Failed`].
-    pub max_iter: u32,
 }
-
-/// Interior-point iterations of a QP whose failure ends the solve (the elastic QP, the
-/// tightened re-solve) before it counts as failed.
-pub const QP_MAX_ITER: u32 = 100;
-
-/// Interior-point iterations of a normal QP before it counts as failed and the elastic QP is
-/// solved instead. A normal QP that takes longer is infeasible or degenerate (its feasible set
-/// without interior): on the closed-loop bench's instances none solved after iteration 41,
-/// while the failed ones ran to the limit at 20-25 us per iteration
-/// (`docs/performance.md`, "Infeasibility verdicts").
-pub const NORMAL_QP_MAX_ITER: u32 = 50;
 
 impl QpRequest {
     /// The request of the SQP's QPs under `settings`: [`SqpSettings::qp_tol`], timed when
-    /// there is a [`SqpSettings::max_time`], at most [`QP_MAX_ITER`] iterations.
+    /// there is a [`SqpSettings::max_time`].
     pub fn of(settings: &SqpSettings) -> Self {
         QpRequest {
             tol: settings.qp_tol,
             timed: settings.max_time.is_some(),
-            max_iter: QP_MAX_ITER,
-        }
-    }
-
-    /// [`of`](Self::of) for the normal QP of an SQP step: at most [`NORMAL_QP_MAX_ITER`]
-    /// iterations, since its failure only sends the step to the elastic QP.
-    pub fn normal(settings: &SqpSettings) -> Self {
-        QpRequest {
-            max_iter: NORMAL_QP_MAX_ITER,
-            ..QpRequest::of(settings)
         }
     }
 }

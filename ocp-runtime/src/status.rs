@@ -16,10 +16,12 @@ pub enum SolveStatus {
     /// The wall-time limit was reached before convergence; the iterate left is chosen as for
     /// [`SolveStatus::MaxIterations`].
     TimeLimit,
-    /// The constraints cannot be satisfied: the iterates reached a point that locally minimises
-    /// the constraint violation while the violation exceeds the feasibility tolerance (from
-    /// every start tried, see [`SqpSettings::multistart`](crate::SqpSettings::multistart));
-    /// the iterate left is the first start's.
+    /// The constraints cannot be satisfied: the iterates reached a point where the constraint
+    /// violation, above the feasibility tolerance, is locally minimal or close to stationary
+    /// (the first-order conditions of the violation hold, or the elastic QP at its largest
+    /// weight keeps predicting less than 1 % decrease, or the violation stalled), from every
+    /// start tried (see [`SqpSettings::multistart`](crate::SqpSettings::multistart)); the
+    /// iterate left is the first start's.
     Infeasible,
     /// The objective or the iterates grew without bound: an entry or the objective reached
     /// `1e20`, or ten consecutive full steps along directions where the QP knew no curvature

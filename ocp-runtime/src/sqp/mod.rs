@@ -34,7 +34,10 @@
 //! of the violation when
 //! - the first-order conditions of `min theta` within the bounds hold to `1e-5` with the
 //!   elastic QP's multipliers divided by the weight (a subgradient of `theta`), or
-//! - the elastic QP at its largest weight predicts no decrease of the violation, or
+//! - the elastic QP at its largest weight predicts no decrease of the violation, or a
+//!   decrease of less than 1 % in each of 3 consecutive iterations while the violation it
+//!   predicts stays above 100 times the feasibility tolerance (the violation is close to
+//!   stationary, and at that rate the iteration limit comes before feasibility), or
 //! - the violation fell by less than 0.1 % in each of 10 consecutive elastic iterations.
 //!
 //! The first time this happens in a solve (if [`SqpSettings::infeasibility_restart`] is on, the
@@ -188,7 +191,7 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
                 .qp_active_set_guess
                 .and_then(|k| ActiveSetQp::new(&s, k)),
             yg: vec![0.0; m + nl + nu],
-            qp: B::create(s, QpRequest::normal(&settings), backend),
+            qp: B::create(s, QpRequest::of(&settings), backend),
             qp_el: B::create(s_el, QpRequest::of(&settings), backend),
             conv,
             asm,

@@ -2,6 +2,7 @@
 //! that replays every controller's episode in one case side by side.
 
 use crate::cli::{AnimateArgs, CliError};
+use crate::commands::print_output;
 use crate::env::Env;
 use crate::output;
 use crate::plot::{row_title, scene};
@@ -148,6 +149,5 @@ pub fn animate_cmd(a: &AnimateArgs) -> Result<(), CliError> {
     );
     output::write_all_atomic(&[(out.clone(), page(&title, &json).into_bytes())])
         .map_err(|e| CliError::input(format!("cannot write {}: {e}", out.display())))?;
-    println!("wrote {}", out.display());
-    Ok(())
+    print_output(&format!("wrote {}\n", out.display()))
 }

@@ -2,6 +2,7 @@
 
 use crate::cli::{self, CliError, Command, CompareArgs, MergeArgs, RunArgs, TableArgs};
 use crate::controllers::ControllerKind;
+use crate::episode::EpisodeResult;
 use crate::output;
 use crate::report;
 use crate::runs::{run_config, run_error};
@@ -14,6 +15,18 @@ use std::time::Instant;
 
 fn io_error(what: &str, path: &Path, e: std::io::Error) -> CliError {
     CliError::input(format!("cannot write {what} {}: {e}", path.display()))
+}
+
+/// Prints a command's output `text` with [`crate::stdout::print`]: a reader that closed the
+/// pipe ends it quietly, any other failed write fails the command.
+pub(crate) fn print_output(text: &str) -> Result<(), CliError> {
+    crate::stdout::print(text)
+        .map_err(|e| CliError::failure(format!("cannot write to standard output: {e}")))
+}
+
+/// [`print_output`] of `lines`, each ended by a newline.
+pub(crate) fn print_lines(lines: &[String]) -> Result<(), CliError> {
+    print_output(&lines.iter().map(|l| format!("{l}\n")).collect::<String>())
 }
 
 /// Runs a parsed command.
@@ -203,17 +216,15 @@ fn table_cmd(a: &TableArgs) -> Result<(), CliError> {
     let wall = start.elapsed().as_secs_f64();
     let names: Vec<&str> = files.iter().map(|(name, _)| *name).collect();
     finish_dir(&p.out, files)?;
-    print!("{table_text}");
-    println!(
-        "{done} in {wall:.3} s with {} jobs, MPC solver {}{}{}; wrote {} in {}",
+    print_output(&format!(
+        "{table_text}{done} in {wall:.3} s with {} jobs, MPC solver {}{}{}; wrote {} in {}\n",
         p.jobs,
         value_name(a.env.solver),
         budget_text(a.env.budget_ms),
         overrides_text(&p.config.overrides),
         names.join(", "),
         p.out.display()
-    );
-    Ok(())
+    ))
 }
 
 /// Whether `a` and `b` name the same existing directory.
@@ -237,16 +248,15 @@ fn merge_cmd(a: &MergeArgs) -> Result<(), CliError> {
     let files = report::table_files(&merged.settings, &merged.results);
     let names: Vec<&str> = files.iter().map(|(name, _)| *name).collect();
     finish_dir(&a.out, files)?;
-    print!("{}", report::format_table(&merged.results));
-    println!(
-        "{} rows x {} cases merged from {} shards; wrote {} in {}",
+    print_output(&format!(
+        "{}{} rows x {} cases merged from {} shards; wrote {} in {}\n",
+        report::format_table(&merged.results),
         merged.results.len(),
         merged.settings.cases,
         merged.shards,
         names.join(", "),
         a.out.display()
-    );
-    Ok(())
+    ))
 }
 
 /// Refuses a table directory whose run did not finish ([`output::INCOMPLETE`]).
@@ -305,8 +315,7 @@ fn compare_cmd(a: &CompareArgs) -> Result<(), CliError> {
         crate::paired_metrics::format_metric_pairs(&cmp),
         crate::paired_metrics::METRIC_LEGEND
     );
-    crate::stdout::print(&text)
-        .map_err(|e| CliError::failure(format!("cannot write to standard output: {e}")))
+    print_output(&text)
 }
 
 /// What the columns of the success table of `compare` mean.
@@ -347,6 +356,32 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
         crate::output::write_all_atomic(&[(path.clone(), csv.into_bytes())])
             .map_err(|e| io_error("trajectory", path, e))?;
     }
+    let mut lines = vec![
+        format!(
+            "controller {}  gamma {}{}",
+            kind.name(),
+            gamma.map_or("-".into(), |g| format!("{g}")),
+            overrides_text(&config.overrides)
+        ),
+        format!(
+            "case {case} ({:?}), {:?} robot, time step {}, robot {}",
+            a.env.phase,
+            config.robot,
+            config.env.time_step,
+            if config.env.robot_visible {
+                "visible"
+            } else {
+                "invisible"
+            }
+        ),
+    ];
+    lines.extend(episode_lines(&e));
+    print_lines(&lines)
+}
+
+/// What `run` prints of the episode `e`, a line each: outcome, counts, the failed steps, solve
+/// times and metrics.
+fn episode_lines(e: &EpisodeResult) -> Vec<String> {
     let fmt_ms = |v: f64| {
         if e.solve_ms.is_empty() {
             "-".to_string()
@@ -354,52 +389,37 @@ fn run_cmd(a: &RunArgs) -> Result<(), CliError> {
             format!("{v:.3}")
         }
     };
-    println!(
-        "controller {}  gamma {}{}",
-        kind.name(),
-        gamma.map_or("-".into(), |g| format!("{g}")),
-        overrides_text(&config.overrides)
-    );
-    println!(
-        "case {case} ({:?}), {:?} robot, time step {}, robot {}",
-        a.env.phase,
-        config.robot,
-        config.env.time_step,
-        if config.env.robot_visible {
-            "visible"
-        } else {
-            "invisible"
-        }
-    );
-    println!("outcome {}", e.outcome.as_str());
-    println!("time {:.3} s", e.global_time);
-    println!("steps {}", e.steps);
-    println!("danger steps {}", e.danger_steps);
-    println!("solver failures {}", e.failures);
-    for failed in &e.failed_steps {
-        println!("{failed}");
-    }
+    let mut lines = vec![
+        format!("outcome {}", e.outcome.as_str()),
+        format!("time {:.3} s", e.global_time),
+        format!("steps {}", e.steps),
+        format!("danger steps {}", e.danger_steps),
+        format!("solver failures {}", e.failures),
+    ];
+    lines.extend(e.failed_steps.iter().map(|f| f.to_string()));
     if e.penalty_steps > 0 {
-        println!(
+        lines.push(format!(
             "inexact penalty in {} of {} applied plans",
             e.inexact_penalty_steps, e.penalty_steps
-        );
+        ));
     }
-    println!(
-        "solve time mean {} ms, max {} ms",
-        fmt_ms(e.solve_ms_mean()),
-        fmt_ms(e.solve_ms_max())
-    );
-    println!("min clearance {:.4} m", e.min_dist);
     let stats = e.stats();
-    println!("path length {:.4} m", e.motion.path_length);
-    println!("discomfort {:.4}", stats.discomfort());
-    match e.motion.mean_squared_jerk() {
-        Some(j) => println!("jerk {j:.4} m^2/s^6"),
-        None => println!("jerk - (fewer than 2 steps)"),
-    }
-    println!("braking {:.2} s", e.motion.brake_time);
-    Ok(())
+    lines.extend([
+        format!(
+            "solve time mean {} ms, max {} ms",
+            fmt_ms(e.solve_ms_mean()),
+            fmt_ms(e.solve_ms_max())
+        ),
+        format!("min clearance {:.4} m", e.min_dist),
+        format!("path length {:.4} m", e.motion.path_length),
+        format!("discomfort {:.4}", stats.discomfort()),
+        match e.motion.mean_squared_jerk() {
+            Some(j) => format!("jerk {j:.4} m^2/s^6"),
+            None => "jerk - (fewer than 2 steps)".to_string(),
+        },
+        format!("braking {:.2} s", e.motion.brake_time),
+    ]);
+    lines
 }
 
 /// `", budget 100 ms per step"` for `--budget-ms 100`, empty without a budget.

@@ -2,6 +2,7 @@
 //! written as SVG and rasterised to PNG.
 
 use crate::cli::{CliError, PlotArgs};
+use crate::commands::print_lines;
 use crate::env::Env;
 use crate::output;
 use crate::runs::{plan_case_all, run_case_all};
@@ -67,14 +68,21 @@ pub fn plot_cmd(a: &PlotArgs) -> Result<(), CliError> {
         (png_path.clone(), png),
     ])
     .map_err(|e| CliError::input(format!("cannot write to {}: {e}", a.out.display())))?;
-    for (row, e) in &runs {
-        println!(
-            "{:<24} {:<9} {:>6.2} s",
-            row_title(row),
-            e.outcome.as_str(),
-            e.global_time
-        );
-    }
-    println!("wrote {} and {}", svg_path.display(), png_path.display());
-    Ok(())
+    let mut lines: Vec<String> = runs
+        .iter()
+        .map(|(row, e)| {
+            format!(
+                "{:<24} {:<9} {:>6.2} s",
+                row_title(row),
+                e.outcome.as_str(),
+                e.global_time
+            )
+        })
+        .collect();
+    lines.push(format!(
+        "wrote {} and {}",
+        svg_path.display(),
+        png_path.display()
+    ));
+    print_lines(&lines)
 }

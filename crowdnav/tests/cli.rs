@@ -654,17 +654,123 @@ fn compare_ends_quietly_when_its_reader_stops() {
     std::fs::write(&path, text).expect("write");
     let full = crowdnav_ok(&["compare", path.to_str().expect("utf-8")]);
     assert!(full.stdout.len() > 1 << 17, "{} bytes", full.stdout.len());
+    assert_ends_quietly(&["compare", path.to_str().expect("utf-8")]);
+}
+
+/// Runs the binary with `args`, its standard output a pipe whose read end is closed at once.
+fn with_stdout_closed(args: &[&str]) -> std::process::Output {
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_crowdnav"))
-        .args(["compare", path.to_str().expect("utf-8")])
+        .args(args)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("binary runs");
     drop(child.stdout.take());
-    let out = child.wait_with_output().expect("waits");
+    child.wait_with_output().expect("waits")
+}
+
+/// `args`, their output unread, succeed and write nothing to stderr: no panic.
+fn assert_ends_quietly(args: &[&str]) {
+    let out = with_stdout_closed(args);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{stderr}");
-    assert!(stderr.is_empty(), "{stderr}");
+    assert_eq!(out.status.code(), Some(0), "{args:?}: {stderr}");
+    assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    assert!(stderr.is_empty(), "{args:?}: {stderr}");
+}
+
+#[test]
+fn table_ends_quietly_when_its_reader_stops() {
+    let dir = scratch("table-pipe");
+    let out = dir.join("table");
+    let out_s = out.to_str().expect("utf-8");
+    assert_ends_quietly(&[
+        "table",
+        "--controllers",
+        "ORCA",
+        "--cases",
+        "1",
+        "--jobs",
+        "1",
+        "--no-progress",
+        "--out",
+        out_s,
+    ]);
+    // The files are the output that counts: written whole.
+    assert!(out.join("summary.csv").is_file());
+    assert!(!out.join("INCOMPLETE").exists(), "marker left");
+}
+
+#[test]
+fn merge_ends_quietly_when_its_reader_stops() {
+    let dir = scratch("merge-pipe");
+    let shard = dir.join("shard");
+    crowdnav_ok(&[
+        "table",
+        "--controllers",
+        "ORCA",
+        "--cases",
+        "1",
+        "--no-progress",
+        "--shard",
+        "1/1",
+        "--out",
+        shard.to_str().expect("utf-8"),
+    ]);
+    let merged = dir.join("merged");
+    assert_ends_quietly(&[
+        "merge",
+        shard.to_str().expect("utf-8"),
+        "--out",
+        merged.to_str().expect("utf-8"),
+    ]);
+    assert!(merged.join("summary.csv").is_file());
+}
+
+#[test]
+fn run_ends_quietly_when_its_reader_stops() {
+    // The second prints a line per failed step as well (run_prints_a_line_per_failed_step).
+    assert_ends_quietly(&["run", "--controller", "orca", "--case", "0"]);
+    assert_ends_quietly(&[
+        "run",
+        "--controller",
+        "mpc-d-cbf",
+        "--gamma",
+        "0.1",
+        "--case",
+        "1",
+    ]);
+}
+
+#[test]
+fn plot_ends_quietly_when_its_reader_stops() {
+    let dir = scratch("plot-pipe");
+    let dir_s = dir.to_str().expect("utf-8");
+    assert_ends_quietly(&[
+        "plot",
+        "--case",
+        "0",
+        "--controllers",
+        "ORCA",
+        "--out",
+        dir_s,
+    ]);
+    assert!(dir.join("case0-di.png").is_file());
+}
+
+#[test]
+fn animate_ends_quietly_when_its_reader_stops() {
+    let page = scratch("animate-pipe").join("case0.html");
+    let page_s = page.to_str().expect("utf-8");
+    assert_ends_quietly(&[
+        "animate",
+        "--case",
+        "0",
+        "--controllers",
+        "ORCA",
+        "--out",
+        page_s,
+    ]);
+    assert!(page.is_file());
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Solver benchmark on closed-loop CrowdNav instances.
 //!
 //!     solver-bench [--cases K] [--repeat R] [--gamma G] [--instances PATH] [--timings PATH]
-//!                  [--bicycle PATH]
+//!                  [--bicycle PATH] [--no-open] [--open-epsilon E]
 //!
 //! 1. Runs closed-loop CrowdNav episodes (test cases `0..K`, 5 humans, time step 0.2 s) for
 //!    both robots and every MPC controller (MPC-DC; MPC-D-CBF, SCMPC-CBF and Ours at
@@ -11,6 +11,9 @@
 //! 2. Replays every instance `R` times with full SQP and with one real-time iteration (RTI),
 //!    each from the recorded starting point, and keeps the per-instance wall times of
 //!    `solve()`.
+//!    In the same loop, replays every instance `R` times with OpEn (`open.rs`: PANOC inside an
+//!    augmented Lagrangian method, on the same NLP from the same starting point), unless
+//!    `--no-open`.
 //! 3. Replays every instance once more with full SQP and the solver's per-phase timers on
 //!    (`SqpSettings::timers`), apart from the timed replays, whose times stay free of the
 //!    timers' clock readings.
@@ -26,11 +29,13 @@
 //! closed-loop status and first input.
 
 mod bicycle;
+mod open;
 mod output;
 mod record;
 mod replay;
 
 use clap::Parser;
+use open::{NewOpen, OpenReplay, OpenTiming};
 use problems::registry::{self, Kind, Robot};
 use record::{ClosedLoop, Instance};
 use replay::{NewTimed, Profile, Replay, Timing};
@@ -60,6 +65,24 @@ struct Args {
     /// Output: the bicycle example's steps, timed and with the timers on.
     #[arg(long, default_value = "bench/out/bicycle.json")]
     bicycle: PathBuf,
+    /// Skip the OpEn replays.
+    #[arg(long)]
+    no_open: bool,
+    /// OpEn's inner tolerance `epsilon_tolerance`, in (0, 0.1] (default: `open::SETTINGS`).
+    #[arg(long, default_value_t = open::SETTINGS.epsilon, value_parser = open_epsilon)]
+    open_epsilon: f64,
+}
+
+fn open_epsilon(s: &str) -> Result<f64, String> {
+    let e: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    let first = open::SETTINGS.initial_inner_tolerance;
+    if e > 0.0 && e <= first {
+        Ok(e)
+    } else {
+        Err(format!(
+            "must be in (0, {first}], OpEn's first inner tolerance"
+        ))
+    }
 }
 
 fn gamma(s: &str) -> Result<f64, String> {
@@ -90,12 +113,13 @@ fn record(args: &Args) -> Result<Vec<Instance>, String> {
     Ok(all)
 }
 
-/// The timed replays of every instance: the repetitions are the outer loop, so that a burst of
-/// load on the shared machine hits one repetition of many instances rather than every
-/// repetition of a few.
-fn replay(all: &[Instance], repeat: u32) -> Result<Replays, String> {
+/// The timed replays of every instance (with OpEn too when `open` has its settings): the
+/// repetitions are the outer loop, so that a burst of load on the shared machine hits one
+/// repetition of many instances rather than every repetition of a few.
+fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result<Replays, String> {
     let mut sqp = vec![Timing::default(); all.len()];
     let mut rti = vec![Timing::default(); all.len()];
+    let mut open_t = vec![OpenTiming::default(); all.len()];
     let mut specs: Vec<&str> = all.iter().map(|i| i.spec).collect();
     specs.dedup();
     let by_spec: Vec<Vec<usize>> = specs
@@ -111,9 +135,20 @@ fn replay(all: &[Instance], repeat: u32) -> Result<Replays, String> {
             NewTimed(first.kind),
         )?);
     }
+    let mut peers: Vec<Box<dyn OpenReplay>> = Vec::new();
+    if let Some(settings) = open {
+        for idx in &by_spec {
+            let first = &all[idx[0]];
+            let op = NewOpen(settings);
+            peers.push(registry::with_model(first.robot, first.kind, op)?);
+        }
+    }
     for rep in 0..repeat {
         for (t, idx) in timed.iter_mut().zip(&by_spec) {
             t.replay(all, idx, &mut sqp, &mut rti);
+        }
+        for (o, idx) in peers.iter_mut().zip(&by_spec) {
+            o.replay(all, idx, &mut open_t);
         }
         eprintln!("replay {}/{repeat} done", rep + 1);
     }
@@ -122,7 +157,13 @@ fn replay(all: &[Instance], repeat: u32) -> Result<Replays, String> {
         t.profile(all, idx, &mut profiles);
     }
     eprintln!("replay with the per-phase timers done");
-    Ok(Replays { sqp, rti, profiles })
+    let open = open.map(|s| (s, open_t));
+    Ok(Replays {
+        sqp,
+        rti,
+        profiles,
+        open,
+    })
 }
 
 /// Every replay of every instance.
@@ -131,17 +172,27 @@ struct Replays {
     rti: Vec<Timing>,
     /// The replay with the timers on (`None` only for an instance not replayed).
     profiles: Vec<Option<Profile>>,
+    /// OpEn's settings and replays (`None` with `--no-open`).
+    open: Option<(open::Settings, Vec<OpenTiming>)>,
 }
 
 fn run(args: &Args) -> Result<(), String> {
     let start = Instant::now();
     let all = record(args)?;
-    let r = replay(&all, args.repeat)?;
+    let settings = open::Settings {
+        epsilon: args.open_epsilon,
+        ..open::SETTINGS
+    };
+    let r = replay(&all, args.repeat, (!args.no_open).then_some(settings))?;
     output::write(&args.instances, &output::instances_json(&all))?;
     let run = json!({ "cases": args.cases, "repeat": args.repeat, "gamma": args.gamma });
-    let timings = output::timings_json(&all, &r.sqp, &r.rti, &r.profiles, run);
+    let open = r.open.as_ref().map(|(s, t)| (s, t.as_slice()));
+    let timings = output::timings_json(&all, &r.sqp, &r.rti, &r.profiles, open, run);
     output::write(&args.timings, &timings)?;
     output::print_summary(&all, &r.sqp, &r.rti, args.cases, args.repeat as usize);
+    if let Some((settings, open)) = open {
+        output::print_open(settings, &r.sqp, open);
+    }
     let steps = bicycle::measure(args.repeat)?;
     output::write(&args.bicycle, &output::bicycle_json(&steps))?;
     output::print_bicycle(&steps);

@@ -2,6 +2,7 @@
 //! summary.
 
 use crate::bicycle::Step;
+use crate::open::{self, OpenTiming, Settings};
 use crate::record::Instance;
 use crate::replay::{median, percentile, Profile, Timing};
 use problems::registry::{self, Kind, Robot};
@@ -74,6 +75,45 @@ fn timing_json(t: &Timing) -> Value {
     })
 }
 
+/// OpEn's replays of one instance: the last one's verdict, every wall time.
+fn open_json(t: &OpenTiming) -> Value {
+    let o = &t.last;
+    json!({
+        "t_min": t.times.iter().copied().fold(f64::INFINITY, f64::min),
+        "t_median": median(&t.times),
+        "t_all": t.times,
+        "status": o.status,
+        "converged": o.converged,
+        "violation": if o.violation.is_finite() { json!(o.violation) } else { Value::Null },
+        "success": o.success,
+        "outer_iterations": o.outer_iterations,
+        "inner_iterations": o.inner_iterations,
+        "u0": o.u0,
+    })
+}
+
+/// OpEn's version and the settings of its replays.
+fn open_settings_json(s: &Settings) -> Value {
+    json!({
+        "crate": "optimization_engine",
+        "version": open::VERSION,
+        "method": "PANOC inside the augmented Lagrangian method (AlmOptimizer)",
+        "epsilon_tolerance": s.epsilon,
+        "delta_tolerance": s.delta,
+        "max_violation": s.max_violation,
+        "max_outer_iterations": s.max_outer_iterations,
+        "max_inner_iterations": s.max_inner_iterations,
+        "max_time_s": s.max_time.as_secs_f64(),
+        "lbfgs_memory": s.lbfgs_memory,
+        "initial_penalty": s.initial_penalty,
+        "penalty_update_factor": s.penalty_update_factor,
+        "initial_inner_tolerance": s.initial_inner_tolerance,
+        "inner_tolerance_update_factor": s.inner_tolerance_update_factor,
+        "sufficient_decrease_coefficient": s.sufficient_decrease,
+        "y_max": s.y_max,
+    })
+}
+
 /// The replay with the timers on: its solve time, SQP iterations and, per phase, the time
 /// in seconds and the number of entries (`[t, n]`).
 fn profile_json(p: &Option<Profile>) -> Value {
@@ -95,16 +135,17 @@ fn profile_json(p: &Option<Profile>) -> Value {
 }
 
 /// Our timings: the run's settings and, per instance, the closed-loop solve, both timed
-/// replays and the replay with the timers on.
+/// replays, the replay with the timers on and, when run, OpEn's replays.
 pub fn timings_json(
     all: &[Instance],
     sqp: &[Timing],
     rti: &[Timing],
     profiles: &[Option<Profile>],
+    open: Option<(&Settings, &[OpenTiming])>,
     run: Value,
 ) -> Value {
     let records = all.iter().enumerate().map(|(id, inst)| {
-        let body = json!({
+        let mut body = json!({
             "closed_loop": {
                 "t": inst.closed_loop_time,
                 "status": status_name(inst.status),
@@ -114,6 +155,9 @@ pub fn timings_json(
             "rti": timing_json(&rti[id]),
             "profile": profile_json(&profiles[id]),
         });
+        if let (Some((_, open)), Value::Object(m)) = (open, &mut body) {
+            m.insert("open".to_string(), open_json(&open[id]));
+        }
         with_header(id, inst, body)
     });
     let mut out = run;
@@ -130,6 +174,9 @@ pub fn timings_json(
             "timer".to_string(),
             json!("std::time::Instant around OcpSolver::solve()"),
         );
+        if let Some((s, _)) = open {
+            m.insert("open_settings".to_string(), open_settings_json(s));
+        }
         m.insert("instances".to_string(), Value::Array(records.collect()));
     }
     out
@@ -189,6 +236,37 @@ pub fn print_summary(all: &[Instance], sqp: &[Timing], rti: &[Timing], cases: u3
             percentile(&tr, 99.0) * 1e3,
         );
     }
+}
+
+/// Prints OpEn's solved count against our SQP's, its median and p99 of the per-instance
+/// median times, the ratios to our SQP's, and the first-input agreement where both solved.
+pub fn print_open(s: &Settings, sqp: &[Timing], open: &[OpenTiming]) {
+    let ok = |t: &Timing| t.status.is_some_and(|s| s.is_ok());
+    let solved = open.iter().filter(|t| t.last.success).count();
+    let sqp_solved = sqp.iter().filter(|t| ok(t)).count();
+    let to: Vec<f64> = open.iter().map(|t| median(&t.times)).collect();
+    let ts: Vec<f64> = sqp.iter().map(|t| median(&t.times)).collect();
+    let du0 = sqp
+        .iter()
+        .zip(open)
+        .filter(|(s, o)| ok(s) && o.last.success)
+        .map(|(s, o)| max_abs_diff(&s.u0, &o.last.u0))
+        .fold(0.0f64, f64::max);
+    let (m, p) = (median(&to), percentile(&to, 99.0));
+    println!(
+        "OpEn {} (PANOC + ALM, epsilon {:e}, delta {:e}, limit {} s): solved {solved} of {} \
+         (SQP {sqp_solved}); median {:.3} ms, p99 {:.3} ms; OpEn/SQP {:.1} at the median, \
+         {:.1} at p99; max |du0| vs SQP where both solved {du0:.1e}",
+        open::VERSION,
+        s.epsilon,
+        s.delta,
+        s.max_time.as_secs_f64(),
+        open.len(),
+        m * 1e3,
+        p * 1e3,
+        m / median(&ts),
+        p / percentile(&ts, 99.0),
+    );
 }
 
 /// The summary's rows: each robot and controller, then all instances.

@@ -8,7 +8,9 @@ OURS.json is written by `solver-bench` (bench/src/main.rs), IPOPT.json by
 codegen/bench_ipopt.py on the instances solver-bench wrote. Prints, per robot x controller and
 overall, the median and p99 wall time per solver (our SQP and RTI: median over the replays of
 each instance; IPOPT warm and cold: IPOPT's t_wall_total, median over its repeats), the ratios
-IPOPT / ours, and the agreement of the first input u0 where both solvers succeeded; then our
+IPOPT / ours; when solver-bench replayed the instances with OpEn too (OURS.json has an `open`
+field per instance), the table "Peers in one run" (our SQP and RTI, OpEn and warm IPOPT, with
+OpEn / SQP); the agreement of the first input u0 where both solvers succeeded; then our
 cold solves against our warm ones, the QP time per SQP iteration per backend and each phase's
 share of the solve time (from the replay with the solver's timers on), and with --bicycle
 BICYCLE.json (solver-bench --bicycle) the same for the bicycle example. With --docs
@@ -98,6 +100,85 @@ def timing_table(groups):
             f"| {ratio(s['warm'][99], s['sqp'][99])} | {ratio(s['cold'][50], s['sqp'][50])} "
             f"| {ratio(s['warm'][50], s['rti'][50])} |")
     return out
+
+
+def has_open(rows):
+    """Whether solver-bench replayed every instance with OpEn (older runs and `--no-open`
+    have no `open` field)."""
+    return bool(rows) and all(r.get("open") for r in rows)
+
+
+def peers_table(groups):
+    """Our SQP and RTI, OpEn and warm IPOPT on the same instances: solved counts, median and
+    p99 wall time, and OpEn / SQP at the median and at p99."""
+    out = ["| robot | controller | inst. | solved SQP / RTI / OpEn / IPOPT w | SQP med | SQP p99 "
+           "| RTI med | RTI p99 | OpEn med | OpEn p99 | IPOPT warm med | IPOPT warm p99 "
+           "| OpEn/SQP med | OpEn/SQP p99 |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for robot, ctrl, sel in groups:
+        t = dict(times(sel), open=[r["open"]["t_median"] for r in sel])
+        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "rti", "open", "warm")}
+        solved = "{} / {} / {} / {}".format(
+            sum(r["sqp"]["success"] for r in sel), sum(r["rti"]["success"] for r in sel),
+            sum(r["open"]["success"] for r in sel),
+            sum(r["ipopt"]["warm"]["success"] for r in sel))
+        cells = " | ".join(f"{ms(s[k][50])} | {ms(s[k][99])}"
+                           for k in ("sqp", "rti", "open", "warm"))
+        out.append(
+            f"| {robot} | {ctrl} | {len(sel)} | {solved} | {cells} "
+            f"| {ratio(s['open'][50], s['sqp'][50])} | {ratio(s['open'][99], s['sqp'][99])} |")
+    return out
+
+
+def num(v):
+    """A setting as the code states it: 1e-4, 0.1, 10, 1e12."""
+    if v != 0 and (abs(v) < 1e-2 or abs(v) >= 1e5):
+        m, e = f"{v:.0e}".split("e")
+        return f"{m}e{int(e)}"
+    return f"{v:g}"
+
+
+def open_settings(ours):
+    """One sentence on OpEn's version, formulation, settings and tolerances."""
+    o = {k: num(v) if isinstance(v, float) else v for k, v in ours["open_settings"].items()}
+    return (
+        f"OpEn: the crate `{o['crate']}` {o['version']}, {o['method']}, on the NLP our SQP "
+        "solves (multiple shooting: states, inputs and slacks as the decision vector; the "
+        "constraint rows as `F1(z) in C` with `C` = [0, 0] on the equalities and [0, +inf) on "
+        "the inequalities; the variable bounds as PANOC's box `U`), from the same starting point "
+        "(our multipliers negated as the ALM's `y`); `epsilon_tolerance` "
+        f"{o['epsilon_tolerance']}, `delta_tolerance` {o['delta_tolerance']}, at most "
+        f"{o['max_outer_iterations']} outer and {o['max_inner_iterations']} PANOC iterations per "
+        f"outer one, {o['max_time_s']} s per solve, L-BFGS memory {o['lbfgs_memory']}, initial "
+        f"penalty {o['initial_penalty']} (times {o['penalty_update_factor']} unless the "
+        f"infeasibility falls by {o['sufficient_decrease_coefficient']}), initial inner "
+        f"tolerance {o['initial_inner_tolerance']} (times "
+        f"{o['inner_tolerance_update_factor']} per outer iteration), `Y` = [-{o['y_max']}, "
+        f"{o['y_max']}] on the equalities and [-{o['y_max']}, 0] on the inequalities. A success "
+        "is OpEn's `Converged` with a largest violation of a constraint row or bound of at most "
+        f"{o['max_violation']}, recomputed from our "
+        "constraints and bounds at OpEn's point. Wall time: the ALM problem's set-up and "
+        f"`AlmOptimizer::solve`, median over {ours['repeat']} replays of each instance, in the "
+        "same repetition loop as our SQP and RTI.")
+
+
+def peers_section(ours, rows, groups):
+    """The table "Peers in one run", its settings and OpEn's statuses; empty without OpEn."""
+    if not has_open(rows):
+        return []
+    count = {}
+    for r in rows:
+        count[r["open"]["status"]] = count.get(r["open"]["status"], 0) + 1
+    statuses = ", ".join(f"{k} {v}" for k, v in sorted(count.items(), key=lambda kv: -kv[1]))
+    conv = [r for r in rows if r["open"]["converged"]]
+    infeasible = sum(not r["open"]["success"] for r in conv)
+    verdict = (f"{infeasible} of its {len(conv)} converged solves are not successes (violation "
+               "above the tolerance)") if conv else "none of its solves converged"
+    lines = ["", "Peers in one run (wall time in ms): our SQP and RTI, OpEn and warm IPOPT on the "
+             "same instances and starting points.", "", open_settings(ours), ""]
+    lines += peers_table(groups)
+    lines += ["", f"OpEn's statuses: {statuses}; {verdict}."]
+    return lines
 
 
 def agreement_table(groups):
@@ -334,6 +415,7 @@ def section(args, ours, ipopt, groups):
         "",
     ]
     lines += timing_table(groups)
+    lines += peers_section(ours, rows, groups)
     lines += ["", "First-input agreement (max |du0| over both components) and per-instance time "
               "ratios:", ""]
     lines += agreement_table(groups)

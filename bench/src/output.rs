@@ -246,17 +246,21 @@ pub fn print_open(s: &Settings, sqp: &[Timing], open: &[OpenTiming]) {
     let sqp_solved = sqp.iter().filter(|t| ok(t)).count();
     let to: Vec<f64> = open.iter().map(|t| median(&t.times)).collect();
     let ts: Vec<f64> = sqp.iter().map(|t| median(&t.times)).collect();
-    let du0 = sqp
+    let du0: Vec<f64> = sqp
         .iter()
         .zip(open)
         .filter(|(s, o)| ok(s) && o.last.success)
         .map(|(s, o)| max_abs_diff(&s.u0, &o.last.u0))
-        .fold(0.0f64, f64::max);
+        .collect();
+    let du0 = match du0.iter().copied().reduce(f64::max) {
+        Some(d) => format!("{d:.1e} on {} instances", du0.len()),
+        None => "- (none)".to_string(),
+    };
     let (m, p) = (median(&to), percentile(&to, 99.0));
     println!(
         "OpEn {} (PANOC + ALM, epsilon {:e}, delta {:e}, limit {} s): solved {solved} of {} \
          (SQP {sqp_solved}); median {:.3} ms, p99 {:.3} ms; OpEn/SQP {:.1} at the median, \
-         {:.1} at p99; max |du0| vs SQP where both solved {du0:.1e}",
+         {:.1} at p99; max |du0| vs SQP where both solved {du0}",
         open::VERSION,
         s.epsilon,
         s.delta,

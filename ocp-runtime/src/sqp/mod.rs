@@ -37,7 +37,7 @@
 //! - the elastic QP at its largest weight predicts no decrease of the violation, or a
 //!   decrease of less than 1 % in each of 3 consecutive iterations while the violation it
 //!   predicts stays above 100 times the feasibility tolerance (the violation is close to
-//!   stationary, and at that rate the iteration limit comes before feasibility), or
+//!   stationary; this can cut a phase that would have found a feasible point later), or
 //! - the violation fell by less than 0.1 % in each of 10 consecutive elastic iterations.
 //!
 //! The first time this happens in a solve (if [`SqpSettings::infeasibility_restart`] is on, the

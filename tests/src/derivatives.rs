@@ -239,11 +239,7 @@ struct StagePair {
 fn stage_pairs<M: OcpModel + ?Sized>(model: &M, twin: &Twin) -> Result<Vec<StagePair>, CheckError> {
     let l = model.layout();
     let man = twin.manifest();
-    let structure = |reason: String| CheckError::Structure {
-        model: l.name.to_string(),
-        twin: man.name.clone(),
-        reason,
-    };
+    let structure = util::structure_error(model, twin);
     let n = l.nx() + l.nu();
     let mut fns = vec![
         StageFn::Dynamics,
@@ -619,15 +615,8 @@ fn nlp_check<M: OcpModel + ?Sized>(
 ) -> Result<(), CheckError> {
     let l = model.layout();
     let man = twin.manifest();
-    let structure = |reason: String| CheckError::Structure {
-        model: l.name.to_string(),
-        twin: man.name.clone(),
-        reason,
-    };
-    let setup = |reason: String| CheckError::Setup {
-        model: l.name.to_string(),
-        reason,
-    };
+    let structure = util::structure_error(model, twin);
+    let setup = |reason: String| util::setup_error(model, reason);
     let mut nlp = OcpNlp::new(ByRef(model)).map_err(|e| setup(e.to_string()))?;
     check_shape(&nlp, man, &structure)?;
     let mut c = TwinNlp::load(twin, &structure)?;

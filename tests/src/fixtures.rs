@@ -5,7 +5,7 @@ use crate::derivatives::{check_shape, TwinNlp};
 use crate::error::{CheckError, TwinError};
 use crate::manifest::Manifest;
 use crate::twin::Twin;
-use crate::util::{rel_err, ByRef};
+use crate::util::{self, rel_err, ByRef};
 use ocp_runtime::{Multistart, OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
 use serde::Deserialize;
 use std::fmt;
@@ -518,18 +518,10 @@ pub fn check_fixtures<M: OcpModel + Sync + ?Sized>(
     let start = Instant::now();
     crate::check_export(model, twin)?;
     let man = twin.manifest();
-    let l = model.layout();
-    let structure = |reason: String| CheckError::Structure {
-        model: l.name.to_string(),
-        twin: man.name.clone(),
-        reason,
-    };
-    let setup = |reason: String| CheckError::Setup {
-        model: l.name.to_string(),
-        reason,
-    };
+    let structure = util::structure_error(model, twin);
     // The structure, once: the same transcription as every solve's.
-    let probe = OcpSolver::new(ByRef(model), check.settings).map_err(|e| setup(e.to_string()))?;
+    let probe =
+        OcpSolver::new(ByRef(model), check.settings).map_err(|e| util::setup_error(model, e))?;
     check_shape(probe.nlp(), man, &structure)?;
     drop(probe);
     TwinNlp::load(twin, &structure)?;
@@ -652,15 +644,11 @@ fn solve_one<M: OcpModel + ?Sized>(
     inst: &Instance,
 ) -> Result<Outcome, CheckError> {
     let man = judge.man;
-    let name = model.layout().name;
-    let input = |what: &str, e: ocp_runtime::InputError| CheckError::Setup {
-        model: name.to_string(),
-        reason: format!("instance {} {what}: {e}", inst.id),
+    let input = |what: &str, e: ocp_runtime::InputError| {
+        util::setup_error(model, format!("instance {} {what}: {e}", inst.id))
     };
-    let mut s = OcpSolver::new(ByRef(model), check.settings).map_err(|e| CheckError::Setup {
-        model: name.to_string(),
-        reason: e.to_string(),
-    })?;
+    let mut s =
+        OcpSolver::new(ByRef(model), check.settings).map_err(|e| util::setup_error(model, e))?;
     s.set_initial_state(&inst.x_init)
         .map_err(|e| input("initial state", e))?;
     s.set_params(&inst.p).map_err(|e| input("parameters", e))?;

@@ -109,15 +109,35 @@ pub(crate) fn model_name<M: OcpModel + ?Sized>(model: &M) -> String {
     model.layout().name.to_string()
 }
 
+/// The [`CheckError::Structure`] of `model` against `twin`, for the reason it is given.
+pub(crate) fn structure_error<'a, M: OcpModel + ?Sized>(
+    model: &'a M,
+    twin: &'a Twin,
+) -> impl Fn(String) -> CheckError + 'a {
+    move |reason| CheckError::Structure {
+        model: model_name(model),
+        twin: twin.manifest().name.clone(),
+        reason,
+    }
+}
+
+/// The [`CheckError::Setup`] of `model`: it could not be transcribed, or its solver refused
+/// a value.
+pub(crate) fn setup_error<M: OcpModel + ?Sized>(
+    model: &M,
+    reason: impl std::fmt::Display,
+) -> CheckError {
+    CheckError::Setup {
+        model: model_name(model),
+        reason: reason.to_string(),
+    }
+}
+
 /// Checks that the model and the twin have the same sizes and names.
 pub(crate) fn check_layout<M: OcpModel + ?Sized>(model: &M, twin: &Twin) -> Result<(), CheckError> {
     let l = model.layout();
     let m = twin.manifest();
-    let differ = |reason: String| CheckError::Structure {
-        model: l.name.to_string(),
-        twin: m.name.clone(),
-        reason,
-    };
+    let differ = structure_error(model, twin);
     if m.model != l.name {
         return Err(differ(format!("the twin was built from model {}", m.model)));
     }

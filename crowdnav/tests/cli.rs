@@ -256,18 +256,21 @@ fn run_prints_the_episode() {
     assert!(text.contains("steps 16"), "{text}");
 }
 
+/// A run whose solves fail: MPC-D-CBF at gamma 0.1 on case 1 cannot meet its hard D-CBF rows
+/// before the collision.
+const FAILING_RUN: &[&str] = &[
+    "run",
+    "--controller",
+    "mpc-d-cbf",
+    "--gamma",
+    "0.1",
+    "--case",
+    "1",
+];
+
 #[test]
 fn run_prints_a_line_per_failed_step() {
-    // MPC-D-CBF at gamma 0.1 on case 1 cannot meet its hard D-CBF rows before the collision.
-    let out = crowdnav_ok(&[
-        "run",
-        "--controller",
-        "mpc-d-cbf",
-        "--gamma",
-        "0.1",
-        "--case",
-        "1",
-    ]);
+    let out = crowdnav_ok(FAILING_RUN);
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
     let failures: usize = text
         .lines()
@@ -730,15 +733,7 @@ fn merge_ends_quietly_when_its_reader_stops() {
 fn run_ends_quietly_when_its_reader_stops() {
     // The second prints a line per failed step as well (run_prints_a_line_per_failed_step).
     assert_ends_quietly(&["run", "--controller", "orca", "--case", "0"]);
-    assert_ends_quietly(&[
-        "run",
-        "--controller",
-        "mpc-d-cbf",
-        "--gamma",
-        "0.1",
-        "--case",
-        "1",
-    ]);
+    assert_ends_quietly(FAILING_RUN);
 }
 
 #[test]

@@ -77,6 +77,22 @@ pub enum StageFn {
     Barrier(usize),
 }
 
+impl StageFn {
+    /// Every function of a model with `barriers` barriers: dynamics, stage and terminal cost,
+    /// both kinds of path rows, then the barriers in declaration order.
+    pub fn all(barriers: usize) -> impl Iterator<Item = StageFn> {
+        [
+            StageFn::Dynamics,
+            StageFn::StageCost,
+            StageFn::TerminalCost,
+            StageFn::Path,
+            StageFn::StatePath,
+        ]
+        .into_iter()
+        .chain((0..barriers).map(StageFn::Barrier))
+    }
+}
+
 /// What a model states about one of its functions.
 #[derive(Clone, Copy, Debug)]
 pub struct FnInfo {

@@ -241,15 +241,7 @@ fn stage_pairs<M: OcpModel + ?Sized>(model: &M, twin: &Twin) -> Result<Vec<Stage
     let man = twin.manifest();
     let structure = util::structure_error(model, twin);
     let n = l.nx() + l.nu();
-    let mut fns = vec![
-        StageFn::Dynamics,
-        StageFn::StageCost,
-        StageFn::TerminalCost,
-        StageFn::Path,
-        StageFn::StatePath,
-    ];
-    fns.extend((0..l.barriers.len()).map(StageFn::Barrier));
-    for &f in &fns {
+    for f in StageFn::all(l.barriers.len()) {
         let outputs = model.info(f).outputs;
         let key = stage_key(f, l.barriers);
         if outputs > 0 && !man.functions.stage.contains_key(&key) {

@@ -231,15 +231,10 @@ impl Scratch {
     /// Buffers for the largest function of `model` and for every barrier evaluation.
     fn new<M: OcpModel>(model: &M, d: &Dims, nb: usize) -> Self {
         let maxf = |sel: fn(&crate::model::FnInfo) -> usize| {
-            let mut fns = vec![
-                StageFn::Dynamics,
-                StageFn::StageCost,
-                StageFn::TerminalCost,
-                StageFn::Path,
-                StageFn::StatePath,
-            ];
-            fns.extend((0..nb).map(StageFn::Barrier));
-            fns.iter().map(|&f| sel(model.info(f))).max().unwrap_or(0)
+            StageFn::all(nb)
+                .map(|f| sel(model.info(f)))
+                .max()
+                .unwrap_or(0)
         };
         let calls = (d.n + 1) * d.mo;
         let mut hjoff = vec![0];

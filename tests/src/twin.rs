@@ -221,6 +221,18 @@ impl std::fmt::Debug for Function {
     }
 }
 
+/// The symbol `{name}{suffix}` of `library` as a function pointer of type `T`.
+///
+/// # Safety
+/// `T` must be the type of that symbol in the library.
+unsafe fn symbol<T: Copy>(library: &Library, name: &str, suffix: &str) -> Result<T, TwinError> {
+    let full = format!("{name}{suffix}");
+    match library.get::<T>(full.as_bytes()) {
+        Ok(f) => Ok(*f),
+        Err(source) => Err(TwinError::NoFunction { name: full, source }),
+    }
+}
+
 impl Function {
     fn load(library: &Arc<Library>, name: &str) -> Result<Function, TwinError> {
         let bad = |reason: String| TwinError::Function {
@@ -229,26 +241,12 @@ impl Function {
         };
         // SAFETY: every symbol is declared with the type CasADi's code generator gives it.
         unsafe {
-            let sym = |suffix: &str| format!("{name}{suffix}");
-            let get_err = |s: String, source| TwinError::NoFunction { name: s, source };
-            let eval: Eval = *library
-                .get::<Eval>(name.as_bytes())
-                .map_err(|e| get_err(name.into(), e))?;
-            let work: Work = *library
-                .get::<Work>(sym("_work").as_bytes())
-                .map_err(|e| get_err(sym("_work"), e))?;
-            let sp_in: SparsityFn = *library
-                .get::<SparsityFn>(sym("_sparsity_in").as_bytes())
-                .map_err(|e| get_err(sym("_sparsity_in"), e))?;
-            let sp_out: SparsityFn = *library
-                .get::<SparsityFn>(sym("_sparsity_out").as_bytes())
-                .map_err(|e| get_err(sym("_sparsity_out"), e))?;
-            let n_in: Count = *library
-                .get::<Count>(sym("_n_in").as_bytes())
-                .map_err(|e| get_err(sym("_n_in"), e))?;
-            let n_out: Count = *library
-                .get::<Count>(sym("_n_out").as_bytes())
-                .map_err(|e| get_err(sym("_n_out"), e))?;
+            let eval: Eval = symbol(library, name, "")?;
+            let work: Work = symbol(library, name, "_work")?;
+            let sp_in: SparsityFn = symbol(library, name, "_sparsity_in")?;
+            let sp_out: SparsityFn = symbol(library, name, "_sparsity_out")?;
+            let n_in: Count = symbol(library, name, "_n_in")?;
+            let n_out: Count = symbol(library, name, "_n_out")?;
             let (n_in, n_out) = (n_in(), n_out());
             if !(0..=1024).contains(&n_in) || n_out != 1 {
                 return Err(bad(format!(

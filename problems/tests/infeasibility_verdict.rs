@@ -118,8 +118,9 @@ fn scene() -> OcpSolver<UniMpcDcbf> {
 }
 
 /// The elastic phase stops once its QP keeps predicting almost no decrease of the violation
-/// (three iterations below 1 % at the largest elastic weight): 10 SQP iterations here. Before
-/// that rule it took 29, until the violation had stalled for ten iterations.
+/// (three iterations below 1 % at the largest elastic weight): 10 SQP iterations here. The
+/// ten-iteration stall test alone ends this phase after 29, so the bound of 15 holds only
+/// through the flat test.
 #[test]
 fn an_infeasible_step_of_the_hard_unicycle_is_judged_in_few_iterations() {
     let mut s = scene();

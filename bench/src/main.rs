@@ -38,7 +38,7 @@ use clap::Parser;
 use open::{NewOpen, OpenReplay, OpenTiming};
 use problems::registry::{self, Kind, Robot};
 use record::{ClosedLoop, Instance};
-use replay::{NewTimed, Profile, Replay, Timing};
+use replay::{NewTimed, Profile, Replay, Timing, Timings};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -119,6 +119,7 @@ fn record(args: &Args) -> Result<Vec<Instance>, String> {
 fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result<Replays, String> {
     let mut sqp = vec![Timing::default(); all.len()];
     let mut rti = vec![Timing::default(); all.len()];
+    let mut structured = vec![Timing::default(); all.len()];
     let mut open_t = vec![OpenTiming::default(); all.len()];
     let mut specs: Vec<&str> = all.iter().map(|i| i.spec).collect();
     specs.dedup();
@@ -144,8 +145,13 @@ fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result
         }
     }
     for rep in 0..repeat {
+        let mut out = Timings {
+            sqp: &mut sqp,
+            rti: &mut rti,
+            structured: &mut structured,
+        };
         for (t, idx) in timed.iter_mut().zip(&by_spec) {
-            t.replay(all, idx, &mut sqp, &mut rti);
+            t.replay(all, idx, &mut out);
         }
         for (o, idx) in peers.iter_mut().zip(&by_spec) {
             o.replay(all, idx, &mut open_t);
@@ -153,15 +159,18 @@ fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result
         eprintln!("replay {}/{repeat} done", rep + 1);
     }
     let mut profiles = vec![None; all.len()];
+    let mut profiles_structured = vec![None; all.len()];
     for (t, idx) in timed.iter_mut().zip(&by_spec) {
-        t.profile(all, idx, &mut profiles);
+        t.profile(all, idx, [&mut profiles, &mut profiles_structured]);
     }
     eprintln!("replay with the per-phase timers done");
     let open = open.map(|s| (s, open_t));
     Ok(Replays {
         sqp,
         rti,
+        structured,
         profiles,
+        profiles_structured,
         open,
     })
 }
@@ -170,8 +179,12 @@ fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result
 struct Replays {
     sqp: Vec<Timing>,
     rti: Vec<Timing>,
-    /// The replay with the timers on (`None` only for an instance not replayed).
+    /// Full SQP with the structured QP backend.
+    structured: Vec<Timing>,
+    /// The replay with the timers on (`None` only for an instance not replayed), with
+    /// Clarabel and with the structured backend.
     profiles: Vec<Option<Profile>>,
+    profiles_structured: Vec<Option<Profile>>,
     /// OpEn's settings and replays (`None` with `--no-open`).
     open: Option<(open::Settings, Vec<OpenTiming>)>,
 }
@@ -187,9 +200,11 @@ fn run(args: &Args) -> Result<(), String> {
     output::write(&args.instances, &output::instances_json(&all))?;
     let run = json!({ "cases": args.cases, "repeat": args.repeat, "gamma": args.gamma });
     let open = r.open.as_ref().map(|(s, t)| (s, t.as_slice()));
-    let timings = output::timings_json(&all, &r.sqp, &r.rti, &r.profiles, open, run);
+    let structured = (&r.structured[..], &r.profiles_structured[..]);
+    let timings = output::timings_json(&all, &r.sqp, &r.rti, structured, &r.profiles, open, run);
     output::write(&args.timings, &timings)?;
     output::print_summary(&all, &r.sqp, &r.rti, args.cases, args.repeat as usize);
+    output::print_structured(&r.sqp, &r.structured);
     if let Some((settings, open)) = open {
         output::print_open(settings, &r.sqp, open);
     }

@@ -4,7 +4,9 @@
 //! clock readings do not enter their times.
 
 use crate::record::{controller_settings, Instance};
-use ocp_runtime::{OcpModel, OcpSolver, PhaseTimes, SolveStatus, SqpMode, SqpSettings};
+use ocp_runtime::{
+    OcpModel, OcpSolver, PhaseTimes, QpBackend, SolveStatus, SqpMode, SqpSettings, StructuredQp,
+};
 use problems::registry::{Kind, ModelOp};
 use std::time::Instant;
 
@@ -32,46 +34,73 @@ pub struct Profile {
     pub phases: PhaseTimes,
 }
 
-/// The solvers of one model: full SQP and RTI, closed-loop settings otherwise, and full SQP
-/// with the per-phase timers on.
+/// The solvers of one model: full SQP and RTI, closed-loop settings otherwise, full SQP with
+/// the structured QP backend ([`StructuredQp`]), and full SQP with the per-phase timers on,
+/// with either backend.
 struct Timed<M: OcpModel> {
     sqp: OcpSolver<M>,
     rti: OcpSolver<M>,
+    structured: OcpSolver<M, StructuredQp>,
     profiled: OcpSolver<M>,
+    profiled_structured: OcpSolver<M, StructuredQp>,
+}
+
+/// The replays of one instance by each solver of [`Timed`].
+pub struct Timings<'a> {
+    pub sqp: &'a mut [Timing],
+    pub rti: &'a mut [Timing],
+    pub structured: &'a mut [Timing],
 }
 
 /// Timed replays of the instances of one model, whichever it is.
 pub trait Replay {
-    /// Replays the instances `idx` of `all` once in both modes.
-    fn replay(&mut self, all: &[Instance], idx: &[usize], sqp: &mut [Timing], rti: &mut [Timing]);
-    /// Replays the instances `idx` of `all` once with full SQP and the timers on.
-    fn profile(&mut self, all: &[Instance], idx: &[usize], out: &mut [Option<Profile>]);
+    /// Replays the instances `idx` of `all` once with each solver.
+    fn replay(&mut self, all: &[Instance], idx: &[usize], out: &mut Timings);
+    /// Replays the instances `idx` of `all` once with full SQP and the timers on, with
+    /// Clarabel (`out[0]`) and the structured backend (`out[1]`).
+    fn profile(&mut self, all: &[Instance], idx: &[usize], out: [&mut [Option<Profile>]; 2]);
 }
 
 impl<M: OcpModel> Replay for Timed<M> {
-    fn replay(&mut self, all: &[Instance], idx: &[usize], sqp: &mut [Timing], rti: &mut [Timing]) {
+    fn replay(&mut self, all: &[Instance], idx: &[usize], out: &mut Timings) {
         for &i in idx {
-            replay_one(&mut self.sqp, &all[i], &mut sqp[i]);
-            replay_one(&mut self.rti, &all[i], &mut rti[i]);
+            replay_one(&mut self.sqp, &all[i], &mut out.sqp[i]);
+            replay_one(&mut self.rti, &all[i], &mut out.rti[i]);
+            replay_one(&mut self.structured, &all[i], &mut out.structured[i]);
         }
     }
 
-    fn profile(&mut self, all: &[Instance], idx: &[usize], out: &mut [Option<Profile>]) {
+    fn profile(&mut self, all: &[Instance], idx: &[usize], out: [&mut [Option<Profile>]; 2]) {
+        let [clarabel, structured] = out;
         for &i in idx {
-            let mut off = Timing::default();
-            replay_one(&mut self.sqp, &all[i], &mut off);
-            load(&mut self.profiled, &all[i]);
-            let t0 = Instant::now();
-            let r = self.profiled.solve();
-            let wall_on = t0.elapsed().as_secs_f64();
-            out[i] = Some(Profile {
-                wall_on,
-                wall_off: off.times[0],
-                solve_time: r.solve_time.as_secs_f64(),
-                sqp_iterations: r.sqp_iterations,
-                phases: r.phases,
-            });
+            clarabel[i] = Some(profile_one(&mut self.sqp, &mut self.profiled, &all[i]));
+            structured[i] = Some(profile_one(
+                &mut self.structured,
+                &mut self.profiled_structured,
+                &all[i],
+            ));
         }
+    }
+}
+
+/// One solve of `inst` with the timers off (`plain`) and then on (`profiled`).
+fn profile_one<M: OcpModel, B: QpBackend>(
+    plain: &mut OcpSolver<M, B>,
+    profiled: &mut OcpSolver<M, B>,
+    inst: &Instance,
+) -> Profile {
+    let mut off = Timing::default();
+    replay_one(plain, inst, &mut off);
+    load(profiled, inst);
+    let t0 = Instant::now();
+    let r = profiled.solve();
+    let wall_on = t0.elapsed().as_secs_f64();
+    Profile {
+        wall_on,
+        wall_off: off.times[0],
+        solve_time: r.solve_time.as_secs_f64(),
+        sqp_iterations: r.sqp_iterations,
+        phases: r.phases,
     }
 }
 
@@ -88,6 +117,9 @@ impl ModelOp for NewTimed {
             ..full
         };
         let solver = |s| OcpSolver::new(M::default(), s).map_err(|e| e.to_string());
+        let structured = |s| {
+            OcpSolver::with_backend(M::default(), s, &Default::default()).map_err(|e| e.to_string())
+        };
         let profiled = SqpSettings {
             timers: true,
             ..full
@@ -95,13 +127,15 @@ impl ModelOp for NewTimed {
         Ok(Box::new(Timed::<M> {
             sqp: solver(full)?,
             rti: solver(rti)?,
+            structured: structured(full)?,
             profiled: solver(profiled)?,
+            profiled_structured: structured(profiled)?,
         }))
     }
 }
 
 /// Loads `inst` into `s`, sets its starting point and times one solve.
-fn replay_one<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance, t: &mut Timing) {
+fn replay_one<M: OcpModel, B: QpBackend>(s: &mut OcpSolver<M, B>, inst: &Instance, t: &mut Timing) {
     load(s, inst);
     let t0 = Instant::now();
     let r = s.solve();
@@ -113,7 +147,7 @@ fn replay_one<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance, t: &mut Timing
 }
 
 /// Loads `inst` into `s` and sets its starting point.
-fn load<M: OcpModel>(s: &mut OcpSolver<M>, inst: &Instance) {
+fn load<M: OcpModel, B: QpBackend>(s: &mut OcpSolver<M, B>, inst: &Instance) {
     // Every value was accepted by the same model in closed loop: the setters cannot refuse.
     let _ = s.set_initial_state(&inst.x_init);
     let _ = s.set_params(&inst.p);

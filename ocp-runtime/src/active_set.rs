@@ -388,6 +388,7 @@ mod tests {
             a_rowval: vec![0, 1, 0, 2],
             n_zero: 1,
             n_nonneg: 2,
+            stages: None,
         };
         let (p, q) = (vec![1.0, 1.0], vec![-2.0, -2.0]);
         let (a, b) = (vec![1.0, 1.0, 1.0, 1.0], vec![1.0, 0.2, 5.0]);

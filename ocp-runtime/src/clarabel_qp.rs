@@ -271,6 +271,7 @@ mod tests {
             a_rowval: vec![0, 0],
             n_zero: 0,
             n_nonneg: 1,
+            stages: None,
         };
         let request = QpRequest { tol: 1e-9, timed };
         ClarabelQp::create(structure, request, settings)

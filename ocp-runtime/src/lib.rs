@@ -6,7 +6,8 @@
 //!   and a block partition.
 //! - Multiple shooting of an [`OcpModel`] into an [`Nlp`] ([`OcpNlp`]), in the canonical
 //!   ordering of `docs/controllers.md`.
-//! - QP subproblems behind [`QpBackend`], solved by Clarabel ([`ClarabelQp`]).
+//! - QP subproblems behind [`QpBackend`], solved by Clarabel ([`ClarabelQp`]) or, for the
+//!   stage structure of multiple shooting, by a Riccati interior point ([`StructuredQp`]).
 //! - The SQP method ([`SqpSolver`]), usable with any [`Nlp`], its [`SqpSettings`] and the
 //!   outcome of a solve ([`SolveResult`], [`SolveStatus`]).
 //! - The user-facing [`OcpSolver`].
@@ -23,6 +24,7 @@ mod settings;
 mod solver;
 mod sqp;
 mod status;
+mod structured;
 mod timers;
 mod transcription;
 
@@ -43,7 +45,7 @@ pub use model::{
     Bound, FnInfo, ModelLayout, OcpModel, Pattern, Safety, SafetyKind, Scalar, SlackNorm,
     StageArgs, StageFn,
 };
-pub use nlp::{Nlp, NlpShape, SparsityPattern};
+pub use nlp::{Nlp, NlpShape, SparsityPattern, StageLayout};
 pub use qp::{QpBackend, QpRequest, QpStatus, QpStructure};
 pub use settings::{
     HessianMode, Multistart, SettingsError, SqpMode, SqpSettings, SqpSettingsBuilder,
@@ -51,5 +53,6 @@ pub use settings::{
 pub use solver::{OcpSolver, SetupError};
 pub use sqp::{Iterate, ShapeError, SqpSolver};
 pub use status::{InputError, KktResiduals, SolveResult, SolveStatus};
+pub use structured::{StructuredCounts, StructuredQp, StructuredSettings};
 pub use timers::{Phase, PhaseTimes};
 pub use transcription::{ModelError, OcpNlp};

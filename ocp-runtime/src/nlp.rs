@@ -136,6 +136,25 @@ pub struct NlpShape {
     /// A partition of `0..n` into consecutive blocks. Every Hessian entry lies inside one block;
     /// the Hessian is convexified block by block.
     pub blocks: Vec<Range<usize>>,
+    /// The stage structure, for an NLP transcribed by multiple shooting (`None`: none stated).
+    /// A QP backend may use it ([`crate::StructuredQp`]); nothing else depends on it.
+    pub stages: Option<StageLayout>,
+}
+
+/// The stage structure of a multiple-shooting NLP over a horizon `N`, as [`crate::OcpNlp`]
+/// orders it: variables `[x_0, u_0, ..., x_{N-1}, u_{N-1}, x_N, extra]`, where every extra
+/// variable (a slack) belongs to one stage; equality rows `x_0 - x_init` then, per stage,
+/// `x_{k+1} - f(x_k, u_k)`, `nx` each.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct StageLayout {
+    /// State dimension.
+    pub nx: usize,
+    /// Input dimension.
+    pub nu: usize,
+    /// Horizon `N`.
+    pub horizon: usize,
+    /// The stage (`0..=N`) of each variable after `x_N`, in order.
+    pub extra_stage: Vec<usize>,
 }
 
 impl NlpShape {
@@ -156,6 +175,7 @@ impl NlpShape {
             jacobian,
             hessian,
             blocks: vec![0..n],
+            stages: None,
         }
     }
 

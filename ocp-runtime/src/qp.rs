@@ -15,7 +15,7 @@
 //! and `t` (inequalities), weighted `w` in the objective:
 //! `c_E + J_E d - p + n = 0`, `c_I + J_I d + t >= 0`; bounds stay hard.
 
-use crate::nlp::NlpShape;
+use crate::nlp::{NlpShape, StageLayout};
 use crate::settings::SqpSettings;
 use std::fmt::Debug;
 use std::time::Instant;
@@ -39,6 +39,9 @@ pub struct QpStructure {
     pub n_zero: usize,
     /// Rows in the non-negative cone (after the zero cone).
     pub n_nonneg: usize,
+    /// The stage structure of the variables and equality rows, when the QP comes from a
+    /// multiple-shooting NLP ([`NlpShape::stages`]) and has no variables beyond the NLP's.
+    pub stages: Option<StageLayout>,
 }
 
 /// Outcome of one QP solve.
@@ -187,6 +190,7 @@ impl QpAssembly {
                 a_rowval: rowval,
                 n_zero: m_eq,
                 n_nonneg: rows - m_eq,
+                stages: if elastic { None } else { shape.stages.clone() },
             };
             (s, vals, jmap)
         };

@@ -32,6 +32,7 @@ impl Cubic {
                 jacobian: p.clone(),
                 hessian: p,
                 blocks: vec![0..1],
+                stages: None,
             },
             guess,
             starts: starts.to_vec(),

@@ -50,6 +50,7 @@ impl Dense {
             jacobian: SparsityPattern::from_coords(m, n, &jc).0,
             hessian: SparsityPattern::from_coords(n, n, &hc).0,
             blocks: vec![0..n],
+            stages: None,
         };
         Dense {
             shape,

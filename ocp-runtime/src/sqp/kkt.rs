@@ -85,6 +85,7 @@ mod tests {
             jacobian: SparsityPattern::from_coords(0, n, &[]).0,
             hessian: SparsityPattern::from_coords(n, n, &[]).0,
             blocks: vec![0..n],
+            stages: None,
         }
     }
 

@@ -17,7 +17,7 @@
 //! is no `u_N`).
 
 use crate::model::{ModelLayout, OcpModel, SafetyKind, Scalar, StageArgs, StageFn};
-use crate::nlp::{NlpShape, SparsityPattern};
+use crate::nlp::{NlpShape, SparsityPattern, StageLayout};
 use crate::status::InputError;
 use thiserror::Error;
 
@@ -301,6 +301,14 @@ impl<M: OcpModel> OcpNlp<M> {
                 jacobian: SparsityPattern::default(),
                 hessian: SparsityPattern::default(),
                 blocks,
+                stages: Some(StageLayout {
+                    nx,
+                    nu,
+                    horizon: n,
+                    extra_stage: (first_slack..nvar)
+                        .map(|v| (v - first_slack) % (n * d.mo) / d.mo)
+                        .collect(),
+                }),
             },
             lower_src: lower.iter().map(|e| e.1).collect(),
             upper_src: upper.iter().map(|e| e.1).collect(),

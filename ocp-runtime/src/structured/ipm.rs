@@ -1,0 +1,478 @@
+//! A primal-dual interior point (Mehrotra's predictor-corrector) on the stage-wise QP.
+//!
+//! In the conic form of [`crate::qp`], the QP is `min 1/2 d' P d + q' d` subject to the
+//! initial and dynamics rows (zero cone) and `C d + s = h`, `s >= 0` (every other row). The
+//! iterates satisfy the dynamics exactly: the first is a roll-out of the linearised dynamics
+//! and every step solves the Newton system on its null space by the Riccati recursion. The
+//! multipliers of the dynamics are recovered from stationarity on the state columns, stage by
+//! stage backwards; the dual residual left on the other columns is the one the convergence
+//! test reads.
+
+use super::plan::{Entry, Plan};
+use super::riccati::{self, Stage};
+use std::time::Instant;
+
+/// Interior-point iterations before a solve counts as failed.
+const MAX_ITER: usize = 50;
+/// Fraction of the distance to the boundary one step may cover.
+const STEP_FRACTION: f64 = 0.995;
+/// Relative accuracy of a certificate of infeasibility ([`Ipm::certifies_infeasibility`]).
+const INFEASIBILITY_TOL: f64 = 1e-7;
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Outcome {
+    Solved,
+    Infeasible,
+    /// Not finished: the iteration limit, the deadline, a factorisation or a value.
+    Unfinished,
+}
+
+/// The interior point with every buffer of its structure.
+#[derive(Clone, Debug)]
+pub(super) struct Ipm {
+    plan: Plan,
+    st: Vec<Stage>,
+    /// Primal iterate per stage.
+    w: Vec<Vec<f64>>,
+    /// Dual residual `P w + q + C' z` per stage.
+    rd: Vec<Vec<f64>>,
+    /// `C' y` of a certificate of infeasibility, and its multipliers.
+    rd_inf: Vec<Vec<f64>>,
+    lam_inf: Vec<f64>,
+    /// Rows: start of each row's columns, the local columns and the values of `C`.
+    ptr: Vec<usize>,
+    cols: Vec<usize>,
+    val: Vec<f64>,
+    h: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+    ds: Vec<f64>,
+    dz: Vec<f64>,
+    ri: Vec<f64>,
+    cw: Vec<f64>,
+    v: Vec<f64>,
+    /// Conic dual of the zero-cone rows (output), `x_0`, and scratch over a stage.
+    lam: Vec<f64>,
+    x0: Vec<f64>,
+    tmp: Vec<f64>,
+    pub iterations: usize,
+}
+
+impl Ipm {
+    pub fn new(plan: Plan) -> Self {
+        let nx = plan.nx;
+        let last = plan.stages.len() - 1;
+        let st: Vec<Stage> = plan
+            .stages
+            .iter()
+            .enumerate()
+            .map(|(k, s)| Stage::new(s.nw(), nx, k == last))
+            .collect();
+        let w = st.iter().map(|s| vec![0.0; s.nw]).collect::<Vec<_>>();
+        let mut ptr = vec![0];
+        let mut cols = Vec::new();
+        for r in &plan.rows {
+            cols.extend_from_slice(&r.cols);
+            ptr.push(cols.len());
+        }
+        let nr = plan.rows.len();
+        let nw_max = st.iter().map(|s| s.nw).max().unwrap_or(0);
+        Ipm {
+            rd: w.clone(),
+            rd_inf: w.clone(),
+            lam_inf: vec![0.0; plan.n_zero],
+            w,
+            st,
+            val: vec![0.0; cols.len()],
+            ptr,
+            cols,
+            h: vec![0.0; nr],
+            s: vec![0.0; nr],
+            z: vec![0.0; nr],
+            ds: vec![0.0; nr],
+            dz: vec![0.0; nr],
+            ri: vec![0.0; nr],
+            cw: vec![0.0; nr],
+            v: vec![0.0; nr],
+            lam: vec![0.0; plan.n_zero],
+            x0: vec![0.0; nx],
+            tmp: vec![0.0; nw_max],
+            iterations: 0,
+            plan,
+        }
+    }
+
+    /// Solves the QP with these values to `tol`. When solved, the primal goes to `x` and the
+    /// conic dual to `y`, both in the QP's own ordering.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve(
+        &mut self,
+        p: &[f64],
+        q: &[f64],
+        a: &[f64],
+        b: &[f64],
+        tol: f64,
+        deadline: Option<Instant>,
+        x: &mut [f64],
+        y: &mut [f64],
+    ) -> Outcome {
+        self.iterations = 0;
+        if !self.load(p, q, a, b) || !self.start() {
+            return Outcome::Unfinished;
+        }
+        loop {
+            let (pres, dres, gap, scale) = self.residuals();
+            if !(pres.is_finite() && dres.is_finite() && gap.is_finite()) {
+                return Outcome::Unfinished;
+            }
+            let feasible = pres <= tol * (1.0 + scale[0]);
+            if feasible && dres <= tol * (1.0 + scale[1]) && gap <= tol * (1.0 + scale[2]) {
+                self.write(a, x, y);
+                return Outcome::Solved;
+            }
+            if !feasible && self.certifies_infeasibility() {
+                return Outcome::Infeasible;
+            }
+            if self.iterations >= MAX_ITER || deadline.is_some_and(|d| Instant::now() >= d) {
+                return Outcome::Unfinished;
+            }
+            self.iterations += 1;
+            if !self.step() {
+                return Outcome::Unfinished;
+            }
+        }
+    }
+
+    /// The stage matrices and the stage-wise rows from the QP's values; false if the
+    /// structure's identity entries are not `-1` or a value is not finite.
+    fn load(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> bool {
+        let nx = self.plan.nx;
+        if self.plan.identity.iter().any(|&pos| a[pos] != -1.0) {
+            return false;
+        }
+        if !(p.iter().chain(q).chain(a).chain(b).all(|v| v.is_finite())) {
+            return false;
+        }
+        for (k, (sp, st)) in self.plan.stages.iter().zip(&mut self.st).enumerate() {
+            let nw = st.nw;
+            st.h.fill(0.0);
+            for &(pos, i, j) in &sp.hessian {
+                st.h[i * nw + j] = p[pos];
+                st.h[j * nw + i] = p[pos];
+            }
+            for (g, &var) in st.g.iter_mut().zip(&sp.vars) {
+                *g = q[var];
+            }
+            st.f.fill(0.0);
+            for &(pos, i, j) in &sp.dynamics {
+                st.f[i * nw + j] = a[pos];
+            }
+            if !st.fb.is_empty() {
+                st.fb.copy_from_slice(&b[nx * (k + 1)..nx * (k + 2)]);
+            }
+        }
+        for (x, &bi) in self.x0.iter_mut().zip(b) {
+            *x = -bi;
+        }
+        for (r, row) in self.plan.rows.iter().enumerate() {
+            let st = &self.st[row.stage];
+            let tmp = &mut self.tmp[..st.nw];
+            tmp.fill(0.0);
+            let mut rhs = b[self.plan.n_zero + r];
+            for &(pos, e) in &row.entries {
+                match e {
+                    Entry::Local(l) => tmp[l] += a[pos],
+                    Entry::Next(i) => {
+                        for (t, f) in tmp.iter_mut().zip(&st.f[i * st.nw..(i + 1) * st.nw]) {
+                            *t += a[pos] * f;
+                        }
+                        rhs += a[pos] * st.fb[i];
+                    }
+                    Entry::Initial(i) => rhs -= a[pos] * self.x0[i],
+                }
+            }
+            self.h[r] = rhs;
+            for t in self.ptr[r]..self.ptr[r + 1] {
+                self.val[t] = tmp[self.cols[t]];
+            }
+        }
+        true
+    }
+
+    /// The first iterate, from the roll-out of the dynamics with the other variables zero:
+    /// the least-squares point `min 1/2 w'Pw + q'w + 1/2 |Cw - h|^2` on the dynamics, its
+    /// slacks `s = h - Cw` and duals `z = -s`, each shifted to a least entry of at least 1.
+    /// False if its Newton system cannot be factored.
+    fn start(&mut self) -> bool {
+        let nx = self.plan.nx;
+        self.w[0][..nx].copy_from_slice(&self.x0);
+        for k in 0..self.st.len() {
+            let nw = self.st[k].nw;
+            self.w[k][nx..].fill(0.0);
+            if k + 1 < self.st.len() {
+                for r in 0..nx {
+                    let st = &self.st[k];
+                    let fx: f64 = (0..nw).map(|j| st.f[r * nw + j] * self.w[k][j]).sum();
+                    self.w[k + 1][r] = fx - st.fb[r];
+                }
+            }
+        }
+        self.row_products();
+        for r in 0..self.h.len() {
+            self.z[r] = self.cw[r] - self.h[r];
+            self.s[r] = 1.0;
+        }
+        self.dual_residual();
+        self.z.fill(1.0);
+        if !self.factor() {
+            return false;
+        }
+        self.v.fill(0.0);
+        self.newton();
+        for (w, st) in self.w.iter_mut().zip(&self.st) {
+            for (wi, di) in w.iter_mut().zip(&st.dw) {
+                *wi += di;
+            }
+        }
+        self.row_products();
+        for r in 0..self.h.len() {
+            self.s[r] = self.h[r] - self.cw[r];
+            self.z[r] = -self.s[r];
+        }
+        shift_positive(&mut self.s);
+        shift_positive(&mut self.z);
+        true
+    }
+
+    /// `C w` per row.
+    fn row_products(&mut self) {
+        for (r, row) in self.plan.rows.iter().enumerate() {
+            let w = &self.w[row.stage];
+            self.cw[r] = (self.ptr[r]..self.ptr[r + 1])
+                .map(|t| self.val[t] * w[self.cols[t]])
+                .sum();
+        }
+    }
+
+    /// Primal residual, reduced dual residual, complementarity `s' z`, and the scales of the
+    /// three tests. Leaves the row residual in `ri`, the dual residual in `rd` and the
+    /// dynamics multipliers of the stage-wise form in `lam`.
+    fn residuals(&mut self) -> (f64, f64, f64, [f64; 3]) {
+        self.row_products();
+        let mut pres: f64 = 0.0;
+        let mut scale = [0.0f64; 3];
+        for r in 0..self.h.len() {
+            self.ri[r] = self.cw[r] + self.s[r] - self.h[r];
+            pres = pres.max(self.ri[r].abs());
+            scale[0] = scale[0].max(self.h[r].abs()).max(self.cw[r].abs());
+            scale[1] = scale[1].max(self.z[r].abs());
+        }
+        let pobj = self.dual_residual();
+        for g in self.st.iter().flat_map(|st| &st.g) {
+            scale[1] = scale[1].max(g.abs());
+        }
+        let dres = reduced_residual(&self.st, &self.rd, &mut self.lam);
+        let gap: f64 = self.s.iter().zip(&self.z).map(|(s, z)| s * z).sum();
+        scale[2] = pobj.abs();
+        (pres, dres, gap, scale)
+    }
+
+    /// `rd = P w + q + C' z` per stage; returns the objective at `w`.
+    fn dual_residual(&mut self) -> f64 {
+        let mut pobj = 0.0;
+        for (k, st) in self.st.iter().enumerate() {
+            let (nw, w, rd) = (st.nw, &self.w[k], &mut self.rd[k]);
+            for i in 0..nw {
+                let hw: f64 = (0..nw).map(|j| st.h[i * nw + j] * w[j]).sum();
+                pobj += w[i] * (0.5 * hw + st.g[i]);
+                rd[i] = hw + st.g[i];
+            }
+        }
+        for (r, row) in self.plan.rows.iter().enumerate() {
+            let rd = &mut self.rd[row.stage];
+            for t in self.ptr[r]..self.ptr[r + 1] {
+                rd[self.cols[t]] += self.val[t] * self.z[r];
+            }
+        }
+        pobj
+    }
+
+    /// Whether the duals certify that the rows cannot be met on the dynamics (a Farkas
+    /// certificate): with `y = z / max z`, the reduced residual of `C' y` is at most
+    /// `INFEASIBILITY_TOL` times `y' (C w - h) > 0`, so that `y' C w`, nearly the same at
+    /// every point on the dynamics, exceeds `y' h`.
+    fn certifies_infeasibility(&mut self) -> bool {
+        let zmax = self.z.iter().fold(0.0f64, |m, z| m.max(*z));
+        if !(zmax > 0.0 && zmax.is_finite()) {
+            return false;
+        }
+        for q in &mut self.rd_inf {
+            q.fill(0.0);
+        }
+        let mut margin = 0.0;
+        for (r, row) in self.plan.rows.iter().enumerate() {
+            let y = self.z[r] / zmax;
+            margin += y * (self.cw[r] - self.h[r]);
+            let out = &mut self.rd_inf[row.stage];
+            for t in self.ptr[r]..self.ptr[r + 1] {
+                out[self.cols[t]] += self.val[t] * y;
+            }
+        }
+        margin > 0.0
+            && reduced_residual(&self.st, &self.rd_inf, &mut self.lam_inf)
+                <= INFEASIBILITY_TOL * margin
+    }
+
+    /// One predictor-corrector step; false if the Newton system could not be factored.
+    fn step(&mut self) -> bool {
+        let nr = self.h.len();
+        if !self.factor() {
+            return false;
+        }
+        let mu = self.s.iter().zip(&self.z).map(|(s, z)| s * z).sum::<f64>() / nr.max(1) as f64;
+        // Predictor: complementarity target 0.
+        for r in 0..nr {
+            self.v[r] = -self.z[r] + self.z[r] * self.ri[r] / self.s[r];
+        }
+        self.newton();
+        let alpha = self.max_step(1.0);
+        let mu_aff = (0..nr)
+            .map(|r| (self.s[r] + alpha * self.ds[r]) * (self.z[r] + alpha * self.dz[r]))
+            .sum::<f64>()
+            / nr.max(1) as f64;
+        let sigma = if mu > 0.0 {
+            (mu_aff / mu).powi(3).min(1.0)
+        } else {
+            0.0
+        };
+        // Corrector: the affine step's second-order term and the centring target.
+        for r in 0..nr {
+            let rc = self.s[r] * self.z[r] + self.ds[r] * self.dz[r] - sigma * mu;
+            self.v[r] = (-rc + self.z[r] * self.ri[r]) / self.s[r];
+        }
+        self.newton();
+        let alpha = self.max_step(STEP_FRACTION);
+        for (w, st) in self.w.iter_mut().zip(&self.st) {
+            for (wi, di) in w.iter_mut().zip(&st.dw) {
+                *wi += alpha * di;
+            }
+        }
+        for r in 0..nr {
+            self.s[r] += alpha * self.ds[r];
+            self.z[r] += alpha * self.dz[r];
+        }
+        true
+    }
+
+    /// Forms and factors the Newton system at the weights `z / s`.
+    fn factor(&mut self) -> bool {
+        for st in &mut self.st {
+            st.m.copy_from_slice(&st.h);
+        }
+        for (r, row) in self.plan.rows.iter().enumerate() {
+            let span = self.ptr[r]..self.ptr[r + 1];
+            riccati::add_rows(
+                &mut self.st[row.stage],
+                &self.cols[span.clone()],
+                &self.val[span],
+                self.z[r] / self.s[r],
+            );
+        }
+        riccati::factor(&mut self.st)
+    }
+
+    /// The Newton step for the row term `v` (`dz = v + W C dw`, `ds = -ri - C dw`).
+    fn newton(&mut self) {
+        for (st, rd) in self.st.iter_mut().zip(&self.rd) {
+            st.q.copy_from_slice(rd);
+        }
+        for (r, row) in self.plan.rows.iter().enumerate() {
+            let st = &mut self.st[row.stage];
+            for t in self.ptr[r]..self.ptr[r + 1] {
+                st.q[self.cols[t]] += self.val[t] * self.v[r];
+            }
+        }
+        riccati::solve(&mut self.st);
+        for (r, row) in self.plan.rows.iter().enumerate() {
+            let dw = &self.st[row.stage].dw;
+            let cd: f64 = (self.ptr[r]..self.ptr[r + 1])
+                .map(|t| self.val[t] * dw[self.cols[t]])
+                .sum();
+            self.ds[r] = -self.ri[r] - cd;
+            self.dz[r] = self.v[r] + self.z[r] / self.s[r] * cd;
+        }
+    }
+
+    /// The longest step in `(0, 1]` keeping `s` and `z` positive, times `fraction`.
+    fn max_step(&self, fraction: f64) -> f64 {
+        let mut alpha: f64 = 1.0;
+        for r in 0..self.h.len() {
+            if self.ds[r] < 0.0 {
+                alpha = alpha.min(-fraction * self.s[r] / self.ds[r]);
+            }
+            if self.dz[r] < 0.0 {
+                alpha = alpha.min(-fraction * self.z[r] / self.dz[r]);
+            }
+        }
+        alpha
+    }
+
+    /// The solution in the QP's ordering: the primal, the row duals, and the zero-cone duals
+    /// with the rows moved through the dynamics added back.
+    fn write(&self, a: &[f64], x: &mut [f64], y: &mut [f64]) {
+        for (sp, w) in self.plan.stages.iter().zip(&self.w) {
+            for (&var, &wi) in sp.vars.iter().zip(w) {
+                x[var] = wi;
+            }
+        }
+        let nz = self.plan.n_zero;
+        let nx = self.plan.nx;
+        y[..nz].copy_from_slice(&self.lam);
+        y[nz..].copy_from_slice(&self.z);
+        for (row, &z) in self.plan.rows.iter().zip(&self.z) {
+            for &(pos, e) in &row.entries {
+                match e {
+                    Entry::Next(i) => y[nx * (row.stage + 1) + i] += z * a[pos],
+                    Entry::Initial(i) => y[i] += z * a[pos],
+                    Entry::Local(_) => {}
+                }
+            }
+        }
+    }
+}
+
+/// Shifts `v` by a constant so that its least entry is at least 1 (unchanged if it is).
+fn shift_positive(v: &mut [f64]) {
+    let least = v.iter().fold(f64::INFINITY, |m, x| m.min(*x));
+    if least < 1.0 {
+        for x in v.iter_mut() {
+            *x += 1.0 - least;
+        }
+    }
+}
+
+/// The multipliers `lam` of the zero-cone rows of the stage-wise form from stationarity on
+/// the state columns of `rd`, stage by stage backwards; returns the largest residual left on
+/// the other columns.
+fn reduced_residual(st: &[Stage], rd: &[Vec<f64>], lam: &mut [f64]) -> f64 {
+    let last = st.len() - 1;
+    let mut dres: f64 = 0.0;
+    for k in (0..=last).rev() {
+        let (nx, nw) = (st[k].nx, st[k].nw);
+        // The rows that fix x_k: the initial rows (k = 0) or the dynamics of stage k - 1.
+        for c in 0..nw {
+            let mut r = rd[k][c];
+            if k < last {
+                let next = &lam[nx * (k + 1)..nx * (k + 2)];
+                r += (0..nx).map(|i| st[k].f[i * nw + c] * next[i]).sum::<f64>();
+            }
+            if c < nx {
+                lam[nx * k + c] = r;
+            } else {
+                dres = dres.max(r.abs());
+            }
+        }
+    }
+    dres
+}

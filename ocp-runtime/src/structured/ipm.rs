@@ -15,7 +15,7 @@ use std::time::Instant;
 /// Interior-point iterations before a solve counts as failed.
 const MAX_ITER: usize = 50;
 /// Fraction of the distance to the boundary one step may cover.
-const STEP_FRACTION: f64 = 0.995;
+const STEP_FRACTION: f64 = 0.999;
 /// Relative accuracy of a certificate of infeasibility ([`Ipm::certifies_infeasibility`]).
 const INFEASIBILITY_TOL: f64 = 1e-7;
 
@@ -67,7 +67,7 @@ impl Ipm {
             .stages
             .iter()
             .enumerate()
-            .map(|(k, s)| Stage::new(s.nw(), nx, k == last))
+            .map(|(k, s)| Stage::new(s.nw(), nx, s.separable, k == last))
             .collect();
         let w = st.iter().map(|s| vec![0.0; s.nw]).collect::<Vec<_>>();
         let mut ptr = vec![0];
@@ -240,8 +240,16 @@ impl Ipm {
             self.s[r] = self.h[r] - self.cw[r];
             self.z[r] = -self.s[r];
         }
+        // Mehrotra's shifts: both positive, then balanced by their complementarity.
         shift_positive(&mut self.s);
         shift_positive(&mut self.z);
+        let sz: f64 = self.s.iter().zip(&self.z).map(|(s, z)| s * z).sum();
+        let (sum_s, sum_z): (f64, f64) = (self.s.iter().sum(), self.z.iter().sum());
+        let (to_s, to_z) = (0.5 * sz / sum_z, 0.5 * sz / sum_s);
+        if to_s.is_finite() && to_z.is_finite() {
+            self.s.iter_mut().for_each(|s| *s += to_s);
+            self.z.iter_mut().for_each(|z| *z += to_z);
+        }
         true
     }
 
@@ -336,9 +344,9 @@ impl Ipm {
             self.v[r] = -self.z[r] + self.z[r] * self.ri[r] / self.s[r];
         }
         self.newton();
-        let alpha = self.max_step(1.0);
+        let (ap, ad) = self.max_steps(1.0);
         let mu_aff = (0..nr)
-            .map(|r| (self.s[r] + alpha * self.ds[r]) * (self.z[r] + alpha * self.dz[r]))
+            .map(|r| (self.s[r] + ap * self.ds[r]) * (self.z[r] + ad * self.dz[r]))
             .sum::<f64>()
             / nr.max(1) as f64;
         let sigma = if mu > 0.0 {
@@ -352,15 +360,15 @@ impl Ipm {
             self.v[r] = (-rc + self.z[r] * self.ri[r]) / self.s[r];
         }
         self.newton();
-        let alpha = self.max_step(STEP_FRACTION);
+        let (ap, ad) = self.max_steps(STEP_FRACTION);
         for (w, st) in self.w.iter_mut().zip(&self.st) {
             for (wi, di) in w.iter_mut().zip(&st.dw) {
-                *wi += alpha * di;
+                *wi += ap * di;
             }
         }
         for r in 0..nr {
-            self.s[r] += alpha * self.ds[r];
-            self.z[r] += alpha * self.dz[r];
+            self.s[r] += ap * self.ds[r];
+            self.z[r] += ad * self.dz[r];
         }
         true
     }
@@ -404,18 +412,19 @@ impl Ipm {
         }
     }
 
-    /// The longest step in `(0, 1]` keeping `s` and `z` positive, times `fraction`.
-    fn max_step(&self, fraction: f64) -> f64 {
-        let mut alpha: f64 = 1.0;
+    /// The longest steps in `(0, 1]` keeping `s` (primal) and `z` (dual) positive, times
+    /// `fraction`.
+    fn max_steps(&self, fraction: f64) -> (f64, f64) {
+        let (mut primal, mut dual): (f64, f64) = (1.0, 1.0);
         for r in 0..self.h.len() {
             if self.ds[r] < 0.0 {
-                alpha = alpha.min(-fraction * self.s[r] / self.ds[r]);
+                primal = primal.min(-fraction * self.s[r] / self.ds[r]);
             }
             if self.dz[r] < 0.0 {
-                alpha = alpha.min(-fraction * self.z[r] / self.dz[r]);
+                dual = dual.min(-fraction * self.z[r] / self.dz[r]);
             }
         }
-        alpha
+        (primal, dual)
     }
 
     /// The solution in the QP's ordering: the primal, the row duals, and the zero-cone duals
@@ -442,14 +451,12 @@ impl Ipm {
     }
 }
 
-/// Shifts `v` by a constant so that its least entry is at least 1 (unchanged if it is).
+/// Shifts `v` by a constant to non-negative entries: by 1.5 times its least entry when that
+/// is negative, by a small amount when it is zero (Mehrotra's first shift).
 fn shift_positive(v: &mut [f64]) {
     let least = v.iter().fold(f64::INFINITY, |m, x| m.min(*x));
-    if least < 1.0 {
-        for x in v.iter_mut() {
-            *x += 1.0 - least;
-        }
-    }
+    let shift = (-1.5 * least).max(0.0) + if least <= 0.0 { 1e-8 } else { 0.0 };
+    v.iter_mut().for_each(|x| *x += shift);
 }
 
 /// The multipliers `lam` of the zero-cone rows of the stage-wise form from stationarity on

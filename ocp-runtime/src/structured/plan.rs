@@ -33,8 +33,13 @@ pub(super) struct RowPlan {
 /// One stage: its variables and where its data sit in the QP's values.
 #[derive(Clone, Debug)]
 pub(super) struct StagePlan {
-    /// Global variable of each local column.
+    /// Global variable of each local column: the state, the input, the other extra
+    /// variables, then the separable ones.
     pub vars: Vec<usize>,
+    /// Trailing separable extra variables: no Hessian entry with another variable, no entry in
+    /// the dynamics, no row shared with another extra variable. Their block of the stage's
+    /// Newton matrix is diagonal.
+    pub separable: usize,
     /// Dynamics entries `(position in A, row i, local column j)` of `F_k` (empty at `N`).
     pub dynamics: Vec<(usize, usize, usize)>,
     /// Hessian entries `(position in P, local row, local column)`.
@@ -59,28 +64,66 @@ pub(super) struct Plan {
     pub n_zero: usize,
 }
 
-/// The stage and local column of every variable.
-fn locate(lay: &StageLayout, n: usize) -> Option<Vec<(usize, usize)>> {
+/// Which extra variables are separable (see [`StagePlan::separable`]).
+fn separable_extras(s: &QpStructure, first_extra: usize) -> Vec<bool> {
+    let mut coupled = vec![false; s.n - first_extra];
+    let mut mark = |j: usize| {
+        if j >= first_extra {
+            coupled[j - first_extra] = true;
+        }
+    };
+    for j in 0..s.n {
+        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
+            let i = s.p_rowval[pos];
+            if i != j {
+                mark(i);
+                mark(j);
+            }
+        }
+    }
+    let mut row_extras: Vec<Vec<usize>> = vec![Vec::new(); s.m];
+    for j in first_extra..s.n {
+        for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
+            row_extras[s.a_rowval[pos]].push(j);
+        }
+    }
+    for (r, extras) in row_extras.iter().enumerate() {
+        if r < s.n_zero || extras.len() > 1 {
+            extras.iter().for_each(|&j| mark(j));
+        }
+    }
+    coupled.iter().map(|c| !c).collect()
+}
+
+/// The stage and local column of every variable, and the number of separable extra
+/// variables of every stage (the last local columns).
+fn locate(s: &QpStructure, lay: &StageLayout) -> Option<(Vec<(usize, usize)>, Vec<usize>)> {
     let (nx, nu, big_n) = (lay.nx, lay.nu, lay.horizon);
     let nxu = nx + nu;
-    if n != big_n * nxu + nx + lay.extra_stage.len() {
+    let first_extra = big_n * nxu + nx;
+    if s.n != first_extra + lay.extra_stage.len() || lay.extra_stage.iter().any(|&k| k > big_n) {
         return None;
     }
+    let separable = separable_extras(s, first_extra);
     let mut count: Vec<usize> = (0..=big_n)
         .map(|k| if k < big_n { nxu } else { nx })
         .collect();
-    let mut at = Vec::with_capacity(n);
-    for j in 0..big_n * nxu + nx {
+    let mut at = Vec::with_capacity(s.n);
+    for j in 0..first_extra {
         at.push((j / nxu, j % nxu));
     }
-    for &k in &lay.extra_stage {
-        if k > big_n {
-            return None;
+    at.resize(s.n, (0, 0));
+    let mut n_sep = vec![0; big_n + 1];
+    for last in [false, true] {
+        for (e, &k) in lay.extra_stage.iter().enumerate() {
+            if separable[e] == last {
+                at[first_extra + e] = (k, count[k]);
+                count[k] += 1;
+                n_sep[k] += usize::from(last);
+            }
         }
-        at.push((k, count[k]));
-        count[k] += 1;
     }
-    Some(at)
+    Some((at, n_sep))
 }
 
 impl Plan {
@@ -92,18 +135,22 @@ impl Plan {
         if s.n_zero != nx * (big_n + 1) || s.n_zero + s.n_nonneg != s.m {
             return None;
         }
-        let at = locate(lay, s.n)?;
-        let mut stages: Vec<StagePlan> = (0..=big_n)
-            .map(|_| StagePlan {
+        let (at, n_sep) = locate(s, lay)?;
+        let mut stages: Vec<StagePlan> = n_sep
+            .iter()
+            .map(|&separable| StagePlan {
                 vars: Vec::new(),
+                separable,
                 dynamics: Vec::new(),
                 hessian: Vec::new(),
             })
             .collect();
         for (j, &(k, l)) in at.iter().enumerate() {
-            debug_assert_eq!(stages[k].vars.len(), l);
-            let _ = l;
-            stages[k].vars.push(j);
+            let vars = &mut stages[k].vars;
+            if vars.len() <= l {
+                vars.resize(l + 1, usize::MAX);
+            }
+            vars[l] = j;
         }
         let mut identity = vec![usize::MAX; s.n_zero];
         let mut by_row: Vec<Vec<(usize, usize)>> = vec![Vec::new(); s.n_nonneg];

@@ -10,50 +10,60 @@
 /// the small error it makes in each step).
 const REGULARISATION: f64 = 1e-11;
 
-/// The matrices and vectors of one stage.
+/// The matrices and vectors of one stage. Its local columns are the state `x` (`nx`), the
+/// eliminated block `u` and the separable block `s` (`ns`), whose block of `M_k` is diagonal
+/// and is eliminated first, by its diagonal.
 #[derive(Clone, Debug)]
 pub(super) struct Stage {
     pub nw: usize,
     pub nx: usize,
+    ns: usize,
     /// Stage Hessian, `nw x nw`.
     pub h: Vec<f64>,
     /// Linear cost, `nw`.
     pub g: Vec<f64>,
-    /// Dynamics Jacobian `F_k`, `nx x nw` (empty at `N`).
+    /// Dynamics Jacobian `F_k`, `nx x nw` (empty at `N`); zero on the separable columns.
     pub f: Vec<f64>,
     /// Dynamics constant: `x_{k+1} = F_k w_k - fb` (empty at `N`).
     pub fb: Vec<f64>,
-    /// `M_k` with the cost-to-go of the next stage added.
+    /// `M_k` with the cost-to-go of the next stage added; after the factorisation its
+    /// `[x, u]` block holds the Schur complement of the separable block.
     pub m: Vec<f64>,
-    /// Cholesky factor of the `v` block of `m`, `nv x nv`.
-    pub l: Vec<f64>,
+    /// Inverse diagonal of the separable block, `ns`.
+    dinv: Vec<f64>,
+    /// Cholesky factor of the `u` block, `nv x nv`.
+    l: Vec<f64>,
     /// Feedback `K_k`, `nv x nx`.
-    pub gain: Vec<f64>,
+    gain: Vec<f64>,
     /// Cost-to-go Hessian `P_k`, `nx x nx`.
-    pub p: Vec<f64>,
+    p: Vec<f64>,
     /// Scratch `P_{k+1} F_k`, `nx x nw`.
     pf: Vec<f64>,
     /// Newton right-hand side and solution, `nw`.
     pub q: Vec<f64>,
     pub dw: Vec<f64>,
-    /// Cost-to-go gradient `p_k` and the feedforward `k_k`.
+    /// Cost-to-go gradient `p_k`, the feedforward `k_k` and the linear term with the next
+    /// stage's cost-to-go.
     pv: Vec<f64>,
     ff: Vec<f64>,
     mv: Vec<f64>,
 }
 
 impl Stage {
-    pub fn new(nw: usize, nx: usize, last: bool) -> Self {
-        let nv = nw - nx;
+    /// A stage of `nw` columns, `ns` of them separable, with dynamics unless `last`.
+    pub fn new(nw: usize, nx: usize, ns: usize, last: bool) -> Self {
+        let nv = nw - nx - ns;
         let nf = if last { 0 } else { nx };
         Stage {
             nw,
             nx,
+            ns,
             h: vec![0.0; nw * nw],
             g: vec![0.0; nw],
             f: vec![0.0; nf * nw],
             fb: vec![0.0; nf],
             m: vec![0.0; nw * nw],
+            dinv: vec![0.0; ns],
             l: vec![0.0; nv * nv],
             gain: vec![0.0; nv * nx],
             p: vec![0.0; nx * nx],
@@ -66,24 +76,26 @@ impl Stage {
         }
     }
 
-    fn nv(&self) -> usize {
-        self.nw - self.nx
+    /// Columns outside the separable block.
+    fn no(&self) -> usize {
+        self.nw - self.ns
     }
 
-    /// `F_k' P_{k+1} F_k` added to `m`.
+    /// `F_k' P_{k+1} F_k` added to `m` (outside the separable block, where `F_k` is zero).
     fn add_cost_to_go(&mut self, p_next: &[f64]) {
-        let (nx, nw) = (self.nx, self.nw);
+        let (nx, nw, no) = (self.nx, self.nw, self.no());
         for i in 0..nx {
-            for j in 0..nw {
+            let prow = &p_next[i * nx..(i + 1) * nx];
+            for j in 0..no {
                 let mut acc = 0.0;
-                for r in 0..nx {
-                    acc += p_next[i * nx + r] * self.f[r * nw + j];
+                for (r, pr) in prow.iter().enumerate() {
+                    acc += pr * self.f[r * nw + j];
                 }
                 self.pf[i * nw + j] = acc;
             }
         }
-        for a in 0..nw {
-            for b in a..nw {
+        for a in 0..no {
+            for b in a..no {
                 let mut acc = 0.0;
                 for r in 0..nx {
                     acc += self.f[r * nw + a] * self.pf[r * nw + b];
@@ -96,10 +108,33 @@ impl Stage {
         }
     }
 
-    /// Factors the `v` block of `m` and forms the gain and `P_k`; false if it is not
-    /// positive definite.
+    /// Eliminates the separable block by its diagonal, then factors the `u` block of the
+    /// Schur complement and forms the gain and `P_k`; false if a pivot is not positive.
     fn eliminate(&mut self) -> bool {
-        let (nx, nw, nv) = (self.nx, self.nw, self.nv());
+        let (nx, nw, no) = (self.nx, self.nw, self.no());
+        let nv = no - nx;
+        for i in 0..self.ns {
+            let si = no + i;
+            let d = self.m[si * nw + si] + REGULARISATION;
+            if !(d > 0.0) {
+                return false;
+            }
+            self.dinv[i] = 1.0 / d;
+            for a in 0..no {
+                let mas = self.m[a * nw + si];
+                if mas == 0.0 {
+                    continue;
+                }
+                let t = mas * self.dinv[i];
+                for b in a..no {
+                    let v = t * self.m[si * nw + b];
+                    self.m[a * nw + b] -= v;
+                    if b != a {
+                        self.m[b * nw + a] -= v;
+                    }
+                }
+            }
+        }
         for i in 0..nv {
             for j in 0..=i {
                 self.l[i * nv + j] = self.m[(nx + i) * nw + nx + j];
@@ -109,7 +144,7 @@ impl Stage {
         if !cholesky(&mut self.l, nv) {
             return false;
         }
-        // gain = -Mvv^{-1} Mvx, column by column.
+        // gain = -Muu^{-1} Mux, column by column.
         for c in 0..nx {
             for i in 0..nv {
                 self.ff[i] = -self.m[(nx + i) * nw + c];
@@ -119,7 +154,7 @@ impl Stage {
                 self.gain[i * nx + c] = self.ff[i];
             }
         }
-        // P = Mxx + Mxv gain.
+        // P = Mxx + Mxu gain.
         for a in 0..nx {
             for b in a..nx {
                 let mut acc = self.m[a * nw + b];
@@ -131,6 +166,62 @@ impl Stage {
             }
         }
         true
+    }
+
+    /// The backward pass of one stage: the linear term with the next stage's cost-to-go
+    /// gradient, reduced by the separable block, the feedforward and `p_k`.
+    fn backward(&mut self, pv_next: Option<&[f64]>) {
+        let (nx, nw, no) = (self.nx, self.nw, self.no());
+        let nv = no - nx;
+        self.mv.copy_from_slice(&self.q);
+        if let Some(pv) = pv_next {
+            for j in 0..no {
+                let mut acc = 0.0;
+                for (r, p) in pv.iter().enumerate() {
+                    acc += self.f[r * nw + j] * p;
+                }
+                self.mv[j] += acc;
+            }
+        }
+        for i in 0..self.ns {
+            let si = no + i;
+            let t = self.mv[si] * self.dinv[i];
+            for a in 0..no {
+                self.mv[a] -= self.m[a * nw + si] * t;
+            }
+        }
+        for i in 0..nv {
+            self.ff[i] = -self.mv[nx + i];
+        }
+        chol_solve(&self.l, nv, &mut self.ff);
+        for a in 0..nx {
+            let mut acc = self.mv[a];
+            for i in 0..nv {
+                acc += self.m[a * nw + nx + i] * self.ff[i];
+            }
+            self.pv[a] = acc;
+        }
+    }
+
+    /// The forward pass of one stage from its state step in `dw[..nx]`.
+    fn forward(&mut self) {
+        let (nx, nw, no) = (self.nx, self.nw, self.no());
+        let nv = no - nx;
+        for i in 0..nv {
+            let mut acc = self.ff[i];
+            for c in 0..nx {
+                acc += self.gain[i * nx + c] * self.dw[c];
+            }
+            self.dw[nx + i] = acc;
+        }
+        for i in 0..self.ns {
+            let si = no + i;
+            let mut acc = self.mv[si];
+            for a in 0..no {
+                acc += self.m[si * nw + a] * self.dw[a];
+            }
+            self.dw[si] = -acc * self.dinv[i];
+        }
     }
 }
 
@@ -171,48 +262,18 @@ pub(super) fn factor(stages: &mut [Stage]) -> bool {
 pub(super) fn solve(stages: &mut [Stage]) {
     for k in (0..stages.len()).rev() {
         let (head, tail) = stages.split_at_mut(k + 1);
-        let st = &mut head[k];
-        let (nx, nw, nv) = (st.nx, st.nw, st.nv());
-        st.mv.copy_from_slice(&st.q);
-        if let Some(next) = tail.first() {
-            for j in 0..nw {
-                let mut acc = 0.0;
-                for r in 0..nx {
-                    acc += st.f[r * nw + j] * next.pv[r];
-                }
-                st.mv[j] += acc;
-            }
-        }
-        for i in 0..nv {
-            st.ff[i] = -st.mv[nx + i];
-        }
-        chol_solve(&st.l, nv, &mut st.ff);
-        for a in 0..nx {
-            let mut acc = st.mv[a];
-            for i in 0..nv {
-                acc += st.m[a * nw + nx + i] * st.ff[i];
-            }
-            st.pv[a] = acc;
-        }
+        head[k].backward(tail.first().map(|next| &next.pv[..]));
     }
     let nx = stages[0].nx;
+    stages[0].dw[..nx].fill(0.0);
     for k in 0..stages.len() {
         let (head, tail) = stages.split_at_mut(k + 1);
         let st = &mut head[k];
-        let (nw, nv) = (st.nw, st.nv());
-        if k == 0 {
-            st.dw[..nx].fill(0.0);
-        }
-        for i in 0..nv {
-            let mut acc = st.ff[i];
-            for c in 0..nx {
-                acc += st.gain[i * nx + c] * st.dw[c];
-            }
-            st.dw[nx + i] = acc;
-        }
+        st.forward();
         if let Some(next) = tail.first_mut() {
+            let (nw, no) = (st.nw, st.no());
             for r in 0..nx {
-                next.dw[r] = (0..nw).map(|j| st.f[r * nw + j] * st.dw[j]).sum();
+                next.dw[r] = (0..no).map(|j| st.f[r * nw + j] * st.dw[j]).sum();
             }
         }
     }

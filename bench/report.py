@@ -102,6 +102,51 @@ def timing_table(groups):
     return out
 
 
+def has_structured(rows):
+    return all("structured" in r and r.get("profile_structured") for r in rows)
+
+
+def structured_table(groups):
+    """Our SQP with Clarabel and with the structured QP backend on the same instances: solved
+    counts, median and p99 wall time, their ratios, and warm IPOPT over the structured SQP."""
+    out = ["| robot | controller | inst. | solved Clarabel / structured | SQP med | SQP p99 "
+           "| structured med | structured p99 | SQP/structured med | SQP/structured p99 "
+           "| IPOPT warm/structured med | IPOPT warm/structured p99 |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for robot, ctrl, sel in groups:
+        t = dict(times(sel), structured=[r["structured"]["t_median"] for r in sel])
+        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "structured", "warm")}
+        solved = "{} / {}".format(sum(r["sqp"]["success"] for r in sel),
+                                  sum(r["structured"]["success"] for r in sel))
+        out.append(
+            f"| {robot} | {ctrl} | {len(sel)} | {solved} | {ms(s['sqp'][50])} "
+            f"| {ms(s['sqp'][99])} | {ms(s['structured'][50])} | {ms(s['structured'][99])} "
+            f"| {ratio(s['sqp'][50], s['structured'][50])} "
+            f"| {ratio(s['sqp'][99], s['structured'][99])} "
+            f"| {ratio(s['warm'][50], s['structured'][50])} "
+            f"| {ratio(s['warm'][99], s['structured'][99])} |")
+    return out
+
+
+def structured_section(rows, groups):
+    """The table of the structured QP backend and its QP times; empty for an older run."""
+    if not has_structured(rows):
+        return []
+    same = sum(r["sqp"]["status"] == r["structured"]["status"] for r in rows)
+    close = sum(r["sqp"]["status"] == r["structured"]["status"]
+                and du(r["sqp"]["u0"], r["structured"]["u0"]) <= 1e-6 for r in rows)
+    lines = ["", "Our SQP with the structured QP backend (`StructuredQp`: the Riccati interior "
+             "point, Clarabel for what it does not finish and for the elastic QPs) beside the "
+             "same SQP with Clarabel, timed in the same replays (wall time in ms); the status "
+             f"is the same on {same} of {len(rows)} instances, and u0 within 1e-6 on {close} "
+             "of those:", ""]
+    lines += structured_table(groups)
+    lines += ["", "QP time per SQP iteration with the structured backend (its replay with the "
+              "timers on; read as the table for Clarabel below):", ""]
+    lines += backend_table(rows, "profile_structured")
+    return lines
+
+
 def has_open(rows):
     """Whether solver-bench replayed every instance with OpEn (older runs and `--no-open`
     have no `open` field)."""
@@ -228,11 +273,19 @@ PHASES = [("functions", "f, g, c"), ("jacobian", "Jacobian"), ("hessian", "Hessi
           ("failed_guess", "guess failed"), ("backend_qp", "Clarabel"),
           ("elastic_qp", "elastic QPs"), ("line_search", "line search"),
           ("restarts", "restarts"), ("other", "other")]
-# The QP backends: the guessed active set and Clarabel, and the phases that hold their QPs.
-BACKENDS = [("guessed active set, answered", "guessed_qp"),
-            ("guessed active set, not answered", "failed_guess"),
-            ("Clarabel: steps, corrections, tight QPs", "backend_qp"),
-            ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")]
+# The QP backends: the guessed active set and the backend, and the phases that hold their QPs,
+# for the replay with Clarabel ("profile") and with the structured backend
+# ("profile_structured", whose elastic QPs go to Clarabel).
+BACKENDS = {
+    "profile": [("guessed active set, answered", "guessed_qp"),
+                ("guessed active set, not answered", "failed_guess"),
+                ("Clarabel: steps, corrections, tight QPs", "backend_qp"),
+                ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")],
+    "profile_structured": [("guessed active set, answered", "guessed_qp"),
+                           ("guessed active set, not answered", "failed_guess"),
+                           ("structured: steps, corrections, tight QPs", "backend_qp"),
+                           ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")],
+}
 
 
 def us(v):
@@ -290,17 +343,19 @@ def bicycle_table(bike):
     return out
 
 
-def backend_table(rows):
-    """Per QP backend: its QPs, their time per QP (the mean of each instance, median and p99
-    over the instances that have such QPs), per SQP iteration, and its share of solve time."""
+def backend_table(rows, key="profile"):
+    """Per QP backend, in the replay with the timers `key`: its QPs, their time per QP (the
+    mean of each instance, median and p99 over the instances that have such QPs), per SQP
+    iteration, and its share of solve time."""
     out = ["| start | QPs by | QPs | per SQP it. | time per QP med (us) | p99 (us) "
            "| time per SQP it. (us) | share of solve time |",
            "|---|---|---|---|---|---|---|---|"]
     for start, sel in starts(rows):
-        total = sum(r["profile"]["solve_time"] for r in sel)
-        its = sum(r["profile"]["sqp_iterations"] for r in sel)
-        for label, phase in BACKENDS:
-            tn = [r["profile"]["phases"][phase] for r in sel]
+        sel = [r for r in sel if r.get(key)]
+        total = sum(r[key]["solve_time"] for r in sel)
+        its = sum(r[key]["sqp_iterations"] for r in sel)
+        for label, phase in BACKENDS[key]:
+            tn = [r[key]["phases"][phase] for r in sel]
             n = sum(x[1] for x in tn)
             t = sum(x[0] for x in tn)
             per = [x[0] / x[1] for x in tn if x[1] > 0]
@@ -416,6 +471,7 @@ def section(args, ours, ipopt, groups):
     ]
     lines += timing_table(groups)
     lines += peers_section(ours, rows, groups)
+    lines += structured_section(rows, groups)
     lines += ["", "First-input agreement (max |du0| over both components) and per-instance time "
               "ratios:", ""]
     lines += agreement_table(groups)

@@ -6,7 +6,10 @@ use crate::error::{CheckError, TwinError};
 use crate::manifest::Manifest;
 use crate::twin::Twin;
 use crate::util::{self, rel_err, ByRef};
-use ocp_runtime::{Multistart, OcpModel, OcpSolver, SolveResult, SolveStatus, SqpSettings};
+use ocp_runtime::{
+    ClarabelQp, Multistart, OcpModel, OcpSolver, QpBackend, SolveResult, SolveStatus, SqpSettings,
+    StructuredQp,
+};
 use serde::Deserialize;
 use std::fmt;
 use std::path::Path;
@@ -40,12 +43,24 @@ pub struct FixtureCheck {
     pub known_gaps: Vec<usize>,
     /// Threads solving instances side by side; 0 for one per available core.
     pub threads: usize,
+    /// The QP backend of every solve.
+    pub backend: SolverBackend,
+}
+
+/// The QP backend of a [`FixtureCheck`]'s solves, at its default settings.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SolverBackend {
+    /// [`ClarabelQp`], the runtime's default.
+    #[default]
+    Clarabel,
+    /// [`StructuredQp`], the Riccati interior point with Clarabel behind it.
+    Structured,
 }
 
 impl Default for FixtureCheck {
     /// [`FixtureCheck::settings`]: stationarity tolerance 1e-7, at most 200 iterations per start,
     /// [`Multistart::Failure`]; tolerances `u_tol` 1e-4, `kkt_tol` 1e-6, `eval_tol` 1e-10; no
-    /// known gaps; one thread per core.
+    /// known gaps; one thread per core; Clarabel.
     fn default() -> Self {
         FixtureCheck {
             settings: FixtureCheck::settings(),
@@ -54,6 +69,7 @@ impl Default for FixtureCheck {
             eval_tol: 1e-10,
             known_gaps: Vec::new(),
             threads: 0,
+            backend: SolverBackend::Clarabel,
         }
     }
 }
@@ -586,8 +602,8 @@ fn initial_guess(inst: &Instance, man: &Manifest) -> Vec<f64> {
 }
 
 /// Largest relative difference of our objective and constraints at `z` from the twin's.
-fn eval_error<M: OcpModel>(
-    s: &mut OcpSolver<M>,
+fn eval_error<M: OcpModel, B: QpBackend>(
+    s: &mut OcpSolver<M, B>,
     judge: &mut Judge<'_>,
     z: &[f64],
     pp: &[f64],
@@ -605,8 +621,8 @@ fn eval_error<M: OcpModel>(
 }
 
 /// Our KKT residuals in CasADi's convention: `lam_g = -lambda`, `lam_x = mu_upper - mu_lower`.
-fn our_kkt<M: OcpModel>(
-    s: &OcpSolver<M>,
+fn our_kkt<M: OcpModel, B: QpBackend>(
+    s: &OcpSolver<M, B>,
     judge: &mut Judge<'_>,
     pp: &[f64],
     p: &[f64],
@@ -636,8 +652,21 @@ fn describe(inst: &Instance, r: &SolveResult) -> String {
     )
 }
 
-/// Solves one instance and judges it.
+/// Solves one instance with the check's backend and judges it.
 fn solve_one<M: OcpModel + ?Sized>(
+    model: &M,
+    check: &FixtureCheck,
+    judge: &mut Judge<'_>,
+    inst: &Instance,
+) -> Result<Outcome, CheckError> {
+    match check.backend {
+        SolverBackend::Clarabel => solve_with::<M, ClarabelQp>(model, check, judge, inst),
+        SolverBackend::Structured => solve_with::<M, StructuredQp>(model, check, judge, inst),
+    }
+}
+
+/// Solves one instance with the backend `B` and judges it.
+fn solve_with<M: OcpModel + ?Sized, B: QpBackend>(
     model: &M,
     check: &FixtureCheck,
     judge: &mut Judge<'_>,
@@ -647,8 +676,8 @@ fn solve_one<M: OcpModel + ?Sized>(
     let input = |what: &str, e: ocp_runtime::InputError| {
         util::setup_error(model, format!("instance {} {what}: {e}", inst.id))
     };
-    let mut s =
-        OcpSolver::new(ByRef(model), check.settings).map_err(|e| util::setup_error(model, e))?;
+    let mut s = OcpSolver::<_, B>::with_backend(ByRef(model), check.settings, &Default::default())
+        .map_err(|e| util::setup_error(model, e))?;
     s.set_initial_state(&inst.x_init)
         .map_err(|e| input("initial state", e))?;
     s.set_params(&inst.p).map_err(|e| input("parameters", e))?;

@@ -61,7 +61,7 @@ pub use derivatives::{
     check_derivatives, Comparison, DerivativeCheck, DerivativeFailure, DerivativeReport,
 };
 pub use error::{CheckError, TwinError};
-pub use fixtures::{check_fixtures, FixtureCheck, FixtureReport, InstanceFailure};
+pub use fixtures::{check_fixtures, FixtureCheck, FixtureReport, InstanceFailure, SolverBackend};
 pub use manifest::CheckRanges;
 pub use twin::{Function, Twin, TwinOptions, CACHE_ENV};
 

@@ -6,9 +6,13 @@
 //! Runs without the test harness so that the per-model summary is always printed.
 //! `IPOPT_CHECK_MULTISTART=off` (or `infeasible`) runs the same check with that multistart
 //! mode instead of the check's `failure`, to count what the restarts are worth
-//! (`docs/validation.md`); the known gaps then no longer hold.
+//! (`docs/validation.md`); the known gaps then no longer hold. Every model is checked with each
+//! QP backend, Clarabel then the structured one; `IPOPT_CHECK_BACKEND=clarabel` (or
+//! `structured`) checks with that one only.
 
-use cross_validation::{check_fixtures, CheckError, FixtureCheck, FixtureReport, Twin};
+use cross_validation::{
+    check_fixtures, CheckError, FixtureCheck, FixtureReport, SolverBackend, Twin,
+};
 use ocp_runtime::{Multistart, OcpModel};
 use problems::exports::{visit, Visit, MODELS};
 use std::path::Path;
@@ -60,9 +64,20 @@ fn multistart_override() -> Option<Multistart> {
     })
 }
 
-/// Opens a model's twin and checks its fixtures.
+/// The QP backends to check: `IPOPT_CHECK_BACKEND` (`clarabel` or `structured`), else both.
+fn backends() -> Vec<SolverBackend> {
+    match std::env::var("IPOPT_CHECK_BACKEND").as_deref() {
+        Err(_) => vec![SolverBackend::Clarabel, SolverBackend::Structured],
+        Ok("clarabel") => vec![SolverBackend::Clarabel],
+        Ok("structured") => vec![SolverBackend::Structured],
+        Ok(other) => panic!("IPOPT_CHECK_BACKEND must be clarabel or structured, not {other:?}"),
+    }
+}
+
+/// Opens a model's twin and checks its fixtures with one QP backend.
 struct Run {
     gaps: Vec<usize>,
+    backend: SolverBackend,
 }
 
 impl Visit for Run {
@@ -74,6 +89,7 @@ impl Visit for Run {
         let twin = Twin::open(dir)?;
         let mut check = FixtureCheck {
             known_gaps: self.gaps,
+            backend: self.backend,
             ..FixtureCheck::default()
         };
         check.settings.max_iter = iteration_limit(name);
@@ -85,12 +101,33 @@ impl Visit for Run {
 }
 
 fn main() {
+    let mut failed = Vec::new();
+    for backend in backends() {
+        println!("QP backend: {backend:?}");
+        failed.extend(
+            check_all(backend)
+                .into_iter()
+                .map(|m| format!("{m} ({backend:?})")),
+        );
+    }
+    if !failed.is_empty() {
+        eprintln!("models that failed: {}", failed.join(", "));
+        std::process::exit(1);
+    }
+}
+
+/// Checks every model with `backend`, prints the reports, and returns the models that failed.
+fn check_all(backend: SolverBackend) -> Vec<&'static str> {
     let gaps = known_gaps();
     let mut reports = Vec::new();
     let mut failed = Vec::new();
     for (name, _) in MODELS {
         let mine = gaps.iter().filter(|g| g.0 == name).map(|g| g.1).collect();
-        match visit(name, Run { gaps: mine }).unwrap_or_else(|| panic!("{name}: no model")) {
+        let run = Run {
+            gaps: mine,
+            backend,
+        };
+        match visit(name, run).unwrap_or_else(|| panic!("{name}: no model")) {
             Ok(r) => {
                 println!("{}", r.summary_line());
                 reports.push(r);
@@ -106,7 +143,7 @@ fn main() {
             }
         }
     }
-    println!("\nsummary");
+    println!("\nsummary ({backend:?})");
     for r in &reports {
         print!("{r}");
     }
@@ -116,12 +153,9 @@ fn main() {
         "{total} instances; known gaps (listed in tests/tests/data/known_sqp_gaps.txt): {known}"
     );
     println!(
-        "fixtures: {} passed, {} failed",
+        "fixtures ({backend:?}): {} passed, {} failed",
         MODELS.len() - failed.len(),
         failed.len()
     );
-    if !failed.is_empty() {
-        eprintln!("models that failed: {}", failed.join(", "));
-        std::process::exit(1);
-    }
+    failed
 }

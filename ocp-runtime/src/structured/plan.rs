@@ -96,8 +96,11 @@ fn separable_extras(s: &QpStructure, first_extra: usize) -> Vec<bool> {
 }
 
 /// The stage and local column of every variable, and the number of separable extra
-/// variables of every stage (the last local columns).
-fn locate(s: &QpStructure, lay: &StageLayout) -> Option<(Vec<(usize, usize)>, Vec<usize>)> {
+/// variables of every stage (its last local columns).
+type Located = (Vec<(usize, usize)>, Vec<usize>);
+
+/// Where every variable goes ([`Located`]).
+fn locate(s: &QpStructure, lay: &StageLayout) -> Option<Located> {
     let (nx, nu, big_n) = (lay.nx, lay.nu, lay.horizon);
     let nxu = nx + nu;
     let first_extra = big_n * nxu + nx;

@@ -39,8 +39,9 @@ pub struct QpStructure {
     pub n_zero: usize,
     /// Rows in the non-negative cone (after the zero cone).
     pub n_nonneg: usize,
-    /// The stage structure of the variables and equality rows, when the QP comes from a
-    /// multiple-shooting NLP ([`NlpShape::stages`]) and has no variables beyond the NLP's.
+    /// The stage structure of the NLP's variables and equality rows, when the QP comes from a
+    /// multiple-shooting NLP ([`NlpShape::stages`]); the elastic QP's further variables each
+    /// relax one row.
     pub stages: Option<StageLayout>,
 }
 
@@ -190,7 +191,7 @@ impl QpAssembly {
                 a_rowval: rowval,
                 n_zero: m_eq,
                 n_nonneg: rows - m_eq,
-                stages: if elastic { None } else { shape.stages.clone() },
+                stages: shape.stages.clone(),
             };
             (s, vals, jmap)
         };

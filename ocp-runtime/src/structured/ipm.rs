@@ -67,7 +67,10 @@ impl Ipm {
             .stages
             .iter()
             .enumerate()
-            .map(|(k, s)| Stage::new(s.nw(), nx, s.separable, k == last))
+            .map(|(k, s)| {
+                let nf = if k == last { 0 } else { plan.stages[k + 1].nx };
+                Stage::new(s.nw(), s.nx, nf, s.separable)
+            })
             .collect();
         let w = st.iter().map(|s| vec![0.0; s.nw]).collect::<Vec<_>>();
         let mut ptr = vec![0];
@@ -147,14 +150,13 @@ impl Ipm {
     /// The stage matrices and the stage-wise rows from the QP's values; false if the
     /// structure's identity entries are not `-1` or a value is not finite.
     fn load(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> bool {
-        let nx = self.plan.nx;
         if self.plan.identity.iter().any(|&pos| a[pos] != -1.0) {
             return false;
         }
         if !(p.iter().chain(q).chain(a).chain(b).all(|v| v.is_finite())) {
             return false;
         }
-        for (k, (sp, st)) in self.plan.stages.iter().zip(&mut self.st).enumerate() {
+        for (sp, st) in self.plan.stages.iter().zip(&mut self.st) {
             let nw = st.nw;
             st.h.fill(0.0);
             for &(pos, i, j) in &sp.hessian {
@@ -168,8 +170,8 @@ impl Ipm {
             for &(pos, i, j) in &sp.dynamics {
                 st.f[i * nw + j] = a[pos];
             }
-            if !st.fb.is_empty() {
-                st.fb.copy_from_slice(&b[nx * (k + 1)..nx * (k + 2)]);
+            if let Some(r) = sp.dyn_row {
+                st.fb.copy_from_slice(&b[r..r + st.nf]);
             }
         }
         for (x, &bi) in self.x0.iter_mut().zip(b) {
@@ -205,13 +207,14 @@ impl Ipm {
     /// slacks `s = h - Cw` and duals `z = -s`, each shifted to a least entry of at least 1.
     /// False if its Newton system cannot be factored.
     fn start(&mut self) -> bool {
-        let nx = self.plan.nx;
-        self.w[0][..nx].copy_from_slice(&self.x0);
+        if self.plan.fixed_x0 {
+            self.w[0][..self.plan.nx].copy_from_slice(&self.x0);
+        }
         for k in 0..self.st.len() {
-            let nw = self.st[k].nw;
+            let (nx, nw) = (self.st[k].nx, self.st[k].nw);
             self.w[k][nx..].fill(0.0);
             if k + 1 < self.st.len() {
-                for r in 0..nx {
+                for r in 0..self.st[k].nf {
                     let st = &self.st[k];
                     let fx: f64 = (0..nw).map(|j| st.f[r * nw + j] * self.w[k][j]).sum();
                     self.w[k + 1][r] = fx - st.fb[r];
@@ -280,7 +283,7 @@ impl Ipm {
         for g in self.st.iter().flat_map(|st| &st.g) {
             scale[1] = scale[1].max(g.abs());
         }
-        let dres = reduced_residual(&self.st, &self.rd, &mut self.lam);
+        let dres = reduced_residual(&self.plan, &self.st, &self.rd, &mut self.lam);
         let gap: f64 = self.s.iter().zip(&self.z).map(|(s, z)| s * z).sum();
         scale[2] = pobj.abs();
         (pres, dres, gap, scale)
@@ -328,7 +331,7 @@ impl Ipm {
             }
         }
         margin > 0.0
-            && reduced_residual(&self.st, &self.rd_inf, &mut self.lam_inf)
+            && reduced_residual(&self.plan, &self.st, &self.rd_inf, &mut self.lam_inf)
                 <= INFEASIBILITY_TOL * margin
     }
 
@@ -436,13 +439,14 @@ impl Ipm {
             }
         }
         let nz = self.plan.n_zero;
-        let nx = self.plan.nx;
         y[..nz].copy_from_slice(&self.lam);
         y[nz..].copy_from_slice(&self.z);
         for (row, &z) in self.plan.rows.iter().zip(&self.z) {
             for &(pos, e) in &row.entries {
                 match e {
-                    Entry::Next(i) => y[nx * (row.stage + 1) + i] += z * a[pos],
+                    Entry::Next(i) => {
+                        y[self.plan.stages[row.stage].dyn_row.unwrap_or(0) + i] += z * a[pos]
+                    }
                     Entry::Initial(i) => y[i] += z * a[pos],
                     Entry::Local(_) => {}
                 }
@@ -462,22 +466,21 @@ fn shift_positive(v: &mut [f64]) {
 /// The multipliers `lam` of the zero-cone rows of the stage-wise form from stationarity on
 /// the state columns of `rd`, stage by stage backwards; returns the largest residual left on
 /// the other columns.
-fn reduced_residual(st: &[Stage], rd: &[Vec<f64>], lam: &mut [f64]) -> f64 {
-    let last = st.len() - 1;
+fn reduced_residual(plan: &Plan, st: &[Stage], rd: &[Vec<f64>], lam: &mut [f64]) -> f64 {
     let mut dres: f64 = 0.0;
-    for k in (0..=last).rev() {
-        let (nx, nw) = (st[k].nx, st[k].nw);
-        // The rows that fix x_k: the initial rows (k = 0) or the dynamics of stage k - 1.
+    for k in (0..st.len()).rev() {
+        let (nx, nf, nw) = (st[k].nx, st[k].nf, st[k].nw);
+        let sp = &plan.stages[k];
         for c in 0..nw {
             let mut r = rd[k][c];
-            if k < last {
-                let next = &lam[nx * (k + 1)..nx * (k + 2)];
-                r += (0..nx).map(|i| st[k].f[i * nw + c] * next[i]).sum::<f64>();
+            if let Some(d) = sp.dyn_row {
+                let next = &lam[d..d + nf];
+                r += (0..nf).map(|i| st[k].f[i * nw + c] * next[i]).sum::<f64>();
             }
-            if c < nx {
-                lam[nx * k + c] = r;
-            } else {
-                dres = dres.max(r.abs());
+            match sp.fix_row {
+                // The rows that give x_k: the initial rows or the previous stage's dynamics.
+                Some(f) if c < nx => lam[f + c] = r,
+                _ => dres = dres.max(r.abs()),
             }
         }
     }

@@ -5,9 +5,9 @@
 //! Hessian entry inside one stage, every row inside one stage or on the next stage's state),
 //! each solve runs the interior point of [`ipm`], whose Newton systems cost `O(N)` small
 //! dense factorisations. A solve it does not finish (an infeasible or degenerate QP, the
-//! iteration limit) goes to Clarabel, which certifies infeasibility; so do every solve of a
-//! structure it does not cover, such as the elastic QP. Statuses and multipliers follow the
-//! conventions of [`QpBackend`].
+//! iteration limit) goes to Clarabel; so does every solve of a structure it does not cover,
+//! and the elastic QP unless [`StructuredSettings::elastic`] asks for it. Statuses and
+//! multipliers follow the conventions of [`QpBackend`].
 
 mod ipm;
 mod plan;
@@ -20,11 +20,16 @@ use crate::qp::{QpBackend, QpRequest, QpStatus, QpStructure};
 use ipm::Outcome;
 use std::time::Instant;
 
-/// Settings of [`StructuredQp`]: those of the Clarabel fallback.
+/// Settings of [`StructuredQp`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StructuredSettings {
     /// Clarabel's settings, for the solves the interior point does not finish.
     pub fallback: ClarabelSettings,
+    /// Whether a QP with variables beyond its stage layout (the elastic QP, whose elastic
+    /// variables relax every row) goes to the interior point too; off by default, since with
+    /// the dynamics rows' elastic variables in every stage's eliminated block it takes longer
+    /// than Clarabel on them.
+    pub elastic: bool,
 }
 
 /// Counts of the solves of one [`StructuredQp`], by who answered.
@@ -65,7 +70,9 @@ impl QpBackend for StructuredQp {
     type Settings = StructuredSettings;
 
     fn create(structure: QpStructure, request: QpRequest, settings: &StructuredSettings) -> Self {
-        let ipm = plan::Plan::new(&structure).map(ipm::Ipm::new);
+        let ipm = plan::Plan::new(&structure)
+            .filter(|p| settings.elastic || !p.relaxes_rows)
+            .map(ipm::Ipm::new);
         let (n, m) = (structure.n, structure.m);
         StructuredQp {
             ipm,

@@ -4,8 +4,14 @@
 //! `k < N`) and the extra variables of the stage. Every non-negative row is given to one
 //! stage: to the stage of all its entries, or, when its entries lie in stages `k` and `k+1`
 //! and those of `k+1` are states, to stage `k`, with `x_{k+1}` replaced by the linearised
-//! dynamics (`x_{k+1} = F_k w_k - f_k`). Entries on `x_0` are constants outside stage 0,
-//! since the initial rows fix `x_0`.
+//! dynamics (`x_{k+1} = F_k w_k - f_k`).
+//!
+//! Variables beyond the structure's [`StageLayout`] (the elastic variables of the elastic QP)
+//! each relax one row, and belong to that row's stage: a dynamics row's to its stage, a
+//! non-negative row's to the row's. When they relax the initial rows, `x_0` is no longer
+//! fixed: a stage without a state before stage 0 holds them, with the initial rows as its
+//! dynamics. Otherwise the initial rows fix `x_0`, and entries on `x_0` outside stage 0 are
+//! constants.
 
 use crate::nlp::StageLayout;
 use crate::qp::QpStructure;
@@ -36,11 +42,17 @@ pub(super) struct StagePlan {
     /// Global variable of each local column: the state, the input, the other extra
     /// variables, then the separable ones.
     pub vars: Vec<usize>,
+    /// State dimension (0 for the stage before stage 0).
+    pub nx: usize,
     /// Trailing separable extra variables: no Hessian entry with another variable, no entry in
-    /// the dynamics, no row shared with another extra variable. Their block of the stage's
+    /// the dynamics, no row shared with another separable variable. Their block of the stage's
     /// Newton matrix is diagonal.
     pub separable: usize,
-    /// Dynamics entries `(position in A, row i, local column j)` of `F_k` (empty at `N`).
+    /// First zero-cone row of the rows that give this stage's state (none without a state).
+    pub fix_row: Option<usize>,
+    /// First zero-cone row of this stage's dynamics (none at the last stage).
+    pub dyn_row: Option<usize>,
+    /// Dynamics entries `(position in A, row i, local column j)` of `F_k`.
     pub dynamics: Vec<(usize, usize, usize)>,
     /// Hessian entries `(position in P, local row, local column)`.
     pub hessian: Vec<(usize, usize, usize)>,
@@ -62,71 +74,82 @@ pub(super) struct Plan {
     /// dynamics rows, one per zero-cone row.
     pub identity: Vec<usize>,
     pub n_zero: usize,
+    /// Whether the initial rows fix `x_0` (no stage before stage 0).
+    pub fixed_x0: bool,
+    /// Whether there are variables beyond the layout, each relaxing a row.
+    pub relaxes_rows: bool,
 }
 
-/// Which extra variables are separable (see [`StagePlan::separable`]).
+/// The layout's sizes and where each variable of the layout lies.
+struct Layout {
+    nx: usize,
+    nxu: usize,
+    horizon: usize,
+    /// Index of the first internal stage of the layout's stage 0 (1 with a stage before it).
+    offset: usize,
+}
+
+impl Layout {
+    /// The internal stage of a variable of the layout, and whether it is a state.
+    fn stage_of(&self, lay: &StageLayout, j: usize) -> (usize, bool) {
+        let first_extra = self.horizon * self.nxu + self.nx;
+        if j < first_extra {
+            (self.offset + j / self.nxu, j % self.nxu < self.nx)
+        } else {
+            (self.offset + lay.extra_stage[j - first_extra], false)
+        }
+    }
+}
+
+/// The one row each variable beyond the layout relaxes: the row among its entries that has
+/// an entry on a variable of the layout.
+fn relaxed_rows(s: &QpStructure, covered: usize) -> Option<Vec<usize>> {
+    let mut core = vec![false; s.m];
+    for pos in 0..s.a_colptr[covered] {
+        core[s.a_rowval[pos]] = true;
+    }
+    (covered..s.n)
+        .map(|j| {
+            let mut rows = (s.a_colptr[j]..s.a_colptr[j + 1])
+                .map(|pos| s.a_rowval[pos])
+                .filter(|&r| core[r]);
+            let r = rows.next()?;
+            rows.next().is_none().then_some(r)
+        })
+        .collect()
+}
+
+/// Which variables after the states and inputs are separable (see [`StagePlan::separable`]):
+/// in a row with several of them, only the last may be.
 fn separable_extras(s: &QpStructure, first_extra: usize) -> Vec<bool> {
     let mut coupled = vec![false; s.n - first_extra];
-    let mut mark = |j: usize| {
-        if j >= first_extra {
-            coupled[j - first_extra] = true;
-        }
-    };
-    for j in 0..s.n {
+    for j in first_extra..s.n {
         for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
-            let i = s.p_rowval[pos];
-            if i != j {
-                mark(i);
-                mark(j);
+            if s.p_rowval[pos] != j {
+                coupled[j - first_extra] = true;
             }
         }
     }
-    let mut row_extras: Vec<Vec<usize>> = vec![Vec::new(); s.m];
-    for j in first_extra..s.n {
-        for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
-            row_extras[s.a_rowval[pos]].push(j);
+    for j in 0..first_extra {
+        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
+            if s.p_rowval[pos] >= first_extra {
+                coupled[s.p_rowval[pos] - first_extra] = true;
+            }
         }
     }
-    for (r, extras) in row_extras.iter().enumerate() {
-        if r < s.n_zero || extras.len() > 1 {
-            extras.iter().for_each(|&j| mark(j));
+    let mut last_in_row: Vec<Option<usize>> = vec![None; s.m];
+    for j in first_extra..s.n {
+        for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
+            let r = s.a_rowval[pos];
+            if r < s.n_zero {
+                coupled[j - first_extra] = true;
+            }
+            if let Some(before) = last_in_row[r].replace(j) {
+                coupled[before - first_extra] = true;
+            }
         }
     }
     coupled.iter().map(|c| !c).collect()
-}
-
-/// The stage and local column of every variable, and the number of separable extra
-/// variables of every stage (its last local columns).
-type Located = (Vec<(usize, usize)>, Vec<usize>);
-
-/// Where every variable goes ([`Located`]).
-fn locate(s: &QpStructure, lay: &StageLayout) -> Option<Located> {
-    let (nx, nu, big_n) = (lay.nx, lay.nu, lay.horizon);
-    let nxu = nx + nu;
-    let first_extra = big_n * nxu + nx;
-    if s.n != first_extra + lay.extra_stage.len() || lay.extra_stage.iter().any(|&k| k > big_n) {
-        return None;
-    }
-    let separable = separable_extras(s, first_extra);
-    let mut count: Vec<usize> = (0..=big_n)
-        .map(|k| if k < big_n { nxu } else { nx })
-        .collect();
-    let mut at = Vec::with_capacity(s.n);
-    for j in 0..first_extra {
-        at.push((j / nxu, j % nxu));
-    }
-    at.resize(s.n, (0, 0));
-    let mut n_sep = vec![0; big_n + 1];
-    for last in [false, true] {
-        for (e, &k) in lay.extra_stage.iter().enumerate() {
-            if separable[e] == last {
-                at[first_extra + e] = (k, count[k]);
-                count[k] += 1;
-                n_sep[k] += usize::from(last);
-            }
-        }
-    }
-    Some((at, n_sep))
 }
 
 impl Plan {
@@ -134,56 +157,46 @@ impl Plan {
     /// states (or states none).
     pub fn new(s: &QpStructure) -> Option<Plan> {
         let lay = s.stages.as_ref()?;
-        let (nx, big_n) = (lay.nx, lay.horizon);
-        if s.n_zero != nx * (big_n + 1) || s.n_zero + s.n_nonneg != s.m {
+        let (nx, nxu, big_n) = (lay.nx, lay.nx + lay.nu, lay.horizon);
+        let first_extra = big_n * nxu + nx;
+        let covered = first_extra + lay.extra_stage.len();
+        if s.n_zero != nx * (big_n + 1)
+            || s.n_zero + s.n_nonneg != s.m
+            || s.n < covered
+            || lay.extra_stage.iter().any(|&k| k > big_n)
+        {
             return None;
         }
-        let (at, n_sep) = locate(s, lay)?;
-        let mut stages: Vec<StagePlan> = n_sep
-            .iter()
-            .map(|&separable| StagePlan {
-                vars: Vec::new(),
-                separable,
-                dynamics: Vec::new(),
-                hessian: Vec::new(),
-            })
-            .collect();
-        for (j, &(k, l)) in at.iter().enumerate() {
-            let vars = &mut stages[k].vars;
-            if vars.len() <= l {
-                vars.resize(l + 1, usize::MAX);
-            }
-            vars[l] = j;
+        let relaxed = relaxed_rows(s, covered)?;
+        let fixed_x0 = relaxed.iter().all(|&r| r >= nx);
+        let l = Layout {
+            nx,
+            nxu,
+            horizon: big_n,
+            offset: usize::from(!fixed_x0),
+        };
+        let by_row = rows_of(s);
+        // The stage of every variable: the layout's, then each relaxing variable's row's.
+        let mut stage_of: Vec<(usize, bool)> = (0..covered).map(|j| l.stage_of(lay, j)).collect();
+        for &r in &relaxed {
+            let stage = if r < nx {
+                0
+            } else if r < s.n_zero {
+                l.offset + (r - nx) / nx
+            } else {
+                let core: Vec<(usize, usize)> = by_row[r - s.n_zero]
+                    .iter()
+                    .copied()
+                    .filter(|e| e.1 < covered)
+                    .collect();
+                row_stage(&core, &stage_of, fixed_x0)?
+            };
+            stage_of.push((stage, false));
         }
-        let mut identity = vec![usize::MAX; s.n_zero];
-        let mut by_row: Vec<Vec<(usize, usize)>> = vec![Vec::new(); s.n_nonneg];
-        for j in 0..s.n {
-            let (k, l) = at[j];
-            for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
-                let r = s.a_rowval[pos];
-                if r >= s.n_zero {
-                    by_row[r - s.n_zero].push((pos, j));
-                } else if r < nx {
-                    // Initial rows: only x_0's own component.
-                    if (k, l) != (0, r) {
-                        return None;
-                    }
-                    identity[r] = pos;
-                } else {
-                    let (kd, i) = ((r - nx) / nx, (r - nx) % nx);
-                    if (k, l) == (kd + 1, i) {
-                        identity[r] = pos;
-                    } else if k == kd {
-                        stages[k].dynamics.push((pos, i, l));
-                    } else {
-                        return None;
-                    }
-                }
-            }
-        }
-        if identity.contains(&usize::MAX) {
-            return None;
-        }
+        let mut stages = stage_plans(&l);
+        let separable = separable_extras(s, first_extra);
+        let at = local_columns(&mut stages, &stage_of, &separable, first_extra);
+        let identity = dynamics(s, &l, &at, &stage_of, &mut stages)?;
         for j in 0..s.n {
             for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
                 let (ki, li) = at[s.p_rowval[pos]];
@@ -196,7 +209,7 @@ impl Plan {
         }
         let rows = by_row
             .iter()
-            .map(|e| row_plan(e, &at, nx, &stages))
+            .map(|e| row_plan(e, &at, &stage_of, fixed_x0, &stages))
             .collect::<Option<Vec<_>>>()?;
         Some(Plan {
             nx,
@@ -204,42 +217,146 @@ impl Plan {
             rows,
             identity,
             n_zero: s.n_zero,
+            fixed_x0,
+            relaxes_rows: covered < s.n,
         })
     }
+}
+
+/// The entries `(position, variable)` of every non-negative row.
+fn rows_of(s: &QpStructure) -> Vec<Vec<(usize, usize)>> {
+    let mut by_row = vec![Vec::new(); s.n_nonneg];
+    for j in 0..s.n {
+        for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
+            let r = s.a_rowval[pos];
+            if r >= s.n_zero {
+                by_row[r - s.n_zero].push((pos, j));
+            }
+        }
+    }
+    by_row
+}
+
+/// The stages, without their variables yet: state sizes and the zero-cone rows that give
+/// their states and hold their dynamics.
+fn stage_plans(l: &Layout) -> Vec<StagePlan> {
+    (0..l.offset + l.horizon + 1)
+        .map(|k| {
+            let real = k.checked_sub(l.offset);
+            StagePlan {
+                vars: Vec::new(),
+                nx: if real.is_some() { l.nx } else { 0 },
+                separable: 0,
+                fix_row: real.map(|k| l.nx * k),
+                dyn_row: match real {
+                    None => Some(0),
+                    Some(k) if k < l.horizon => Some(l.nx * (k + 1)),
+                    Some(_) => None,
+                },
+                dynamics: Vec::new(),
+                hessian: Vec::new(),
+            }
+        })
+        .collect()
+}
+
+/// Gives every variable its local column: per stage the state, the input and the other
+/// extra variables, then the separable ones (`separable`, from `first_extra` on); fills each
+/// stage's variables and separable count. Returns `(stage, local)` per variable.
+fn local_columns(
+    stages: &mut [StagePlan],
+    stage_of: &[(usize, bool)],
+    separable: &[bool],
+    first_extra: usize,
+) -> Vec<(usize, usize)> {
+    let class = |j: usize| match stage_of[j] {
+        (_, true) => 0,
+        _ if j >= first_extra && separable[j - first_extra] => 2,
+        _ => 1,
+    };
+    let mut at = vec![(0, 0); stage_of.len()];
+    for pass in 0..3 {
+        for (j, &(k, _)) in stage_of.iter().enumerate() {
+            if class(j) == pass {
+                at[j] = (k, stages[k].vars.len());
+                stages[k].vars.push(j);
+                stages[k].separable += usize::from(pass == 2);
+            }
+        }
+    }
+    at
+}
+
+/// The identity entries of the zero-cone rows and every stage's dynamics entries; `None` if
+/// a zero-cone row has an entry outside the stage its row belongs to.
+fn dynamics(
+    s: &QpStructure,
+    l: &Layout,
+    at: &[(usize, usize)],
+    stage_of: &[(usize, bool)],
+    stages: &mut [StagePlan],
+) -> Option<Vec<usize>> {
+    let nx = l.nx;
+    let mut identity = vec![usize::MAX; s.n_zero];
+    for j in 0..s.n {
+        let (k, loc) = at[j];
+        for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
+            let r = s.a_rowval[pos];
+            if r >= s.n_zero {
+                continue;
+            }
+            // Row r gives component i of the state of stage `next`, from stage `next - 1`.
+            let (next, i) = (l.offset + r / nx, r % nx);
+            if k == next && stage_of[j].1 && loc == i {
+                identity[r] = pos;
+            } else if next >= 1 && k == next - 1 {
+                stages[k].dynamics.push((pos, i, loc));
+            } else {
+                return None;
+            }
+        }
+    }
+    (!identity.contains(&usize::MAX)).then_some(identity)
+}
+
+/// The stage of a non-negative row with the entries `(position, variable)`: that of all its
+/// entries, or `k` when they lie in `k` and on the states of `k + 1`. With `fixed_x0`,
+/// entries on `x_0` do not count.
+fn row_stage(
+    entries: &[(usize, usize)],
+    stage_of: &[(usize, bool)],
+    fixed_x0: bool,
+) -> Option<usize> {
+    let is_x0 = |j: usize| fixed_x0 && stage_of[j].0 == 0 && stage_of[j].1;
+    let counted = || {
+        entries
+            .iter()
+            .filter(|e| !is_x0(e.1))
+            .map(|e| stage_of[e.1])
+    };
+    let kmax = counted().map(|(k, _)| k).max().unwrap_or(0);
+    if counted().all(|(k, _)| k == kmax) {
+        return Some(kmax);
+    }
+    let split = counted().all(|(k, state)| k + 1 == kmax || (k == kmax && state));
+    split.then(|| kmax - 1)
 }
 
 /// The stage and entries of one non-negative row with the entries `(position, variable)`.
 fn row_plan(
     entries: &[(usize, usize)],
     at: &[(usize, usize)],
-    nx: usize,
+    stage_of: &[(usize, bool)],
+    fixed_x0: bool,
     stages: &[StagePlan],
 ) -> Option<RowPlan> {
-    let is_x0 = |j: usize| at[j].0 == 0 && at[j].1 < nx;
-    let kmax = entries
-        .iter()
-        .filter(|e| !is_x0(e.1))
-        .map(|e| at[e.1].0)
-        .max()
-        .unwrap_or(0);
-    let single = entries.iter().all(|e| is_x0(e.1) || at[e.1].0 == kmax);
-    let stage = if single {
-        kmax
-    } else {
-        let next_states = entries
-            .iter()
-            .filter(|e| !is_x0(e.1))
-            .all(|e| at[e.1].0 + 1 == kmax || (at[e.1].0 == kmax && at[e.1].1 < nx));
-        if !next_states {
-            return None;
-        }
-        kmax - 1
-    };
+    let stage = row_stage(entries, stage_of, fixed_x0)?;
     let mut cols = Vec::new();
     let mut plan = Vec::with_capacity(entries.len());
     for &(pos, j) in entries {
         let (k, l) = at[j];
-        let entry = if is_x0(j) && stage > 0 {
+        let x0 = fixed_x0 && k == 0 && stage_of[j].1;
+        let entry = if x0 && stage > 0 {
             Entry::Initial(l)
         } else if k == stage {
             cols.push(l);

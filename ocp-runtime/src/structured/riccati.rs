@@ -16,15 +16,17 @@ const REGULARISATION: f64 = 1e-11;
 #[derive(Clone, Debug)]
 pub(super) struct Stage {
     pub nw: usize,
+    /// State dimension of this stage and of the next (0 at the last stage).
     pub nx: usize,
+    pub nf: usize,
     ns: usize,
     /// Stage Hessian, `nw x nw`.
     pub h: Vec<f64>,
     /// Linear cost, `nw`.
     pub g: Vec<f64>,
-    /// Dynamics Jacobian `F_k`, `nx x nw` (empty at `N`); zero on the separable columns.
+    /// Dynamics Jacobian `F_k`, `nf x nw`; zero on the separable columns.
     pub f: Vec<f64>,
-    /// Dynamics constant: `x_{k+1} = F_k w_k - fb` (empty at `N`).
+    /// Dynamics constant: `x_{k+1} = F_k w_k - fb`, `nf`.
     pub fb: Vec<f64>,
     /// `M_k` with the cost-to-go of the next stage added; after the factorisation its
     /// `[x, u]` block holds the Schur complement of the separable block.
@@ -37,7 +39,7 @@ pub(super) struct Stage {
     gain: Vec<f64>,
     /// Cost-to-go Hessian `P_k`, `nx x nx`.
     p: Vec<f64>,
-    /// Scratch `P_{k+1} F_k`, `nx x nw`.
+    /// Scratch `P_{k+1} F_k`, `nf x nw`.
     pf: Vec<f64>,
     /// Newton right-hand side and solution, `nw`.
     pub q: Vec<f64>,
@@ -50,13 +52,14 @@ pub(super) struct Stage {
 }
 
 impl Stage {
-    /// A stage of `nw` columns, `ns` of them separable, with dynamics unless `last`.
-    pub fn new(nw: usize, nx: usize, ns: usize, last: bool) -> Self {
+    /// A stage of `nw` columns, the first `nx` its state and the last `ns` separable, whose
+    /// dynamics give a next state of `nf` components.
+    pub fn new(nw: usize, nx: usize, nf: usize, ns: usize) -> Self {
         let nv = nw - nx - ns;
-        let nf = if last { 0 } else { nx };
         Stage {
             nw,
             nx,
+            nf,
             ns,
             h: vec![0.0; nw * nw],
             g: vec![0.0; nw],
@@ -67,7 +70,7 @@ impl Stage {
             l: vec![0.0; nv * nv],
             gain: vec![0.0; nv * nx],
             p: vec![0.0; nx * nx],
-            pf: vec![0.0; nx * nw],
+            pf: vec![0.0; nf * nw],
             q: vec![0.0; nw],
             dw: vec![0.0; nw],
             pv: vec![0.0; nx],
@@ -83,9 +86,9 @@ impl Stage {
 
     /// `F_k' P_{k+1} F_k` added to `m` (outside the separable block, where `F_k` is zero).
     fn add_cost_to_go(&mut self, p_next: &[f64]) {
-        let (nx, nw, no) = (self.nx, self.nw, self.no());
-        for i in 0..nx {
-            let prow = &p_next[i * nx..(i + 1) * nx];
+        let (nf, nw, no) = (self.nf, self.nw, self.no());
+        for i in 0..nf {
+            let prow = &p_next[i * nf..(i + 1) * nf];
             for j in 0..no {
                 let mut acc = 0.0;
                 for (r, pr) in prow.iter().enumerate() {
@@ -97,7 +100,7 @@ impl Stage {
         for a in 0..no {
             for b in a..no {
                 let mut acc = 0.0;
-                for r in 0..nx {
+                for r in 0..nf {
                     acc += self.f[r * nw + a] * self.pf[r * nw + b];
                 }
                 self.m[a * nw + b] += acc;
@@ -272,7 +275,7 @@ pub(super) fn solve(stages: &mut [Stage]) {
         st.forward();
         if let Some(next) = tail.first_mut() {
             let (nw, no) = (st.nw, st.no());
-            for r in 0..nx {
+            for r in 0..st.nf {
                 next.dw[r] = (0..no).map(|j| st.f[r * nw + j] * st.dw[j]).sum();
             }
         }

@@ -24,6 +24,28 @@ pub(crate) struct QpData {
 /// The normal QPs of `kind`'s NLP, a human `ahead` metres in front of the robot, at a
 /// roll-out moved by noise of size `spread`, with their structure; the Hessian is the convexified Lagrangian Hessian at multipliers of size 1.
 pub(crate) fn qps(kind: Kind, ahead: f64, spread: f64, seed: u64) -> (QpStructure, Vec<QpData>) {
+    qps_of(kind, ahead, spread, seed, None)
+}
+
+/// The elastic QPs (elastic weight `weight`) at the same points as [`qps`].
+fn elastic_qps(
+    kind: Kind,
+    ahead: f64,
+    spread: f64,
+    seed: u64,
+    weight: f64,
+) -> (QpStructure, Vec<QpData>) {
+    qps_of(kind, ahead, spread, seed, Some(weight))
+}
+
+/// The normal QPs, or with `elastic` the elastic QPs of that weight.
+fn qps_of(
+    kind: Kind,
+    ahead: f64,
+    spread: f64,
+    seed: u64,
+    elastic: Option<f64>,
+) -> (QpStructure, Vec<QpData>) {
     let mut nlp = OcpNlp::new(Di(kind)).unwrap();
     nlp.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
     nlp.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
@@ -41,7 +63,7 @@ pub(crate) fn qps(kind: Kind, ahead: f64, spread: f64, seed: u64) -> (QpStructur
     let (n, m) = (shape.n, shape.m());
     let mut conv = Convexifier::new(&shape);
     let (pc, pr) = conv.upper_pattern(0);
-    let (mut asm, structure, _) = QpAssembly::new(&shape, &pc, &pr);
+    let (mut asm, normal, elastic_structure) = QpAssembly::new(&shape, &pc, &pr);
     let (mut lo, mut up) = (vec![0.0; n], vec![0.0; n]);
     nlp.bounds(&mut lo, &mut up);
     let lo: Vec<f64> = shape.lower_bounded.iter().map(|&i| lo[i]).collect();
@@ -71,15 +93,35 @@ pub(crate) fn qps(kind: Kind, ahead: f64, spread: f64, seed: u64) -> (QpStructur
         nlp.hessian(&z, 1.0, &lam, &mut hess);
         let mut p = vec![0.0; pr.len()];
         conv.convexify(&hess, 1e-6, &mut p);
-        asm.fill(&z, &c, &jac, &lo, &up);
-        out.push(QpData {
-            p,
-            q: g,
-            a: asm.a.clone(),
-            b: asm.b.clone(),
+        out.push(match elastic {
+            None => {
+                asm.fill(&z, &c, &jac, &lo, &up);
+                QpData {
+                    p,
+                    q: g,
+                    a: asm.a.clone(),
+                    b: asm.b.clone(),
+                }
+            }
+            Some(w) => {
+                asm.fill_elastic(&z, &g, &c, &jac, &lo, &up, w);
+                QpData {
+                    p,
+                    q: asm.q_el.clone(),
+                    a: asm.a_el.clone(),
+                    b: asm.b_el.clone(),
+                }
+            }
         });
     }
-    (structure, out)
+    (
+        if elastic.is_some() {
+            elastic_structure
+        } else {
+            normal
+        },
+        out,
+    )
 }
 
 /// `v` moved inside the bounds of variable `i`.
@@ -117,8 +159,17 @@ fn max_abs(a: &[f64]) -> f64 {
 
 /// Solves every QP with both backends; returns (solved by both, infeasible by both).
 fn agree(kind: Kind, ahead: f64, spread: f64, seed: u64) -> (usize, usize) {
-    let (s, data) = qps(kind, ahead, spread, seed);
-    let mut ours = StructuredQp::create(s.clone(), request(), &StructuredSettings::default());
+    agree_on(kind, qps(kind, ahead, spread, seed), true)
+}
+
+/// [`agree`] on the QPs `(structure, data)` of `kind`, comparing the primal solutions when
+/// they are `unique`.
+fn agree_on(kind: Kind, (s, data): (QpStructure, Vec<QpData>), unique: bool) -> (usize, usize) {
+    let settings = StructuredSettings {
+        elastic: true,
+        ..StructuredSettings::default()
+    };
+    let mut ours = StructuredQp::create(s.clone(), request(), &settings);
     assert!(
         ours.is_structured(),
         "{kind:?}: the stage structure is not recognised"
@@ -138,9 +189,6 @@ fn agree(kind: Kind, ahead: f64, spread: f64, seed: u64) -> (usize, usize) {
         match a {
             QpStatus::Solved => {
                 solved += 1;
-                let dx = max_diff(ours.primal(), reference.primal());
-                let sx = 1.0 + max_abs(reference.primal());
-                assert!(dx <= 1e-5 * sx, "{kind:?} QP {i}: primal differs by {dx:e}");
                 let (f, f_ref) = (
                     objective(&sref, d, ours.primal()),
                     objective(&sref, d, reference.primal()),
@@ -158,6 +206,13 @@ fn agree(kind: Kind, ahead: f64, spread: f64, seed: u64) -> (usize, usize) {
                     e <= 1e-7 * scale,
                     "{kind:?} QP {i}: KKT error {e:e} (Clarabel {e_ref:e})"
                 );
+                // The elastic QP's l1 terms leave its minimisers unique only up to the
+                // tolerance; the normal QP's convexified Hessian makes them unique.
+                if unique {
+                    let dx = max_diff(ours.primal(), reference.primal());
+                    let sx = 1.0 + max_abs(reference.primal());
+                    assert!(dx <= 1e-5 * sx, "{kind:?} QP {i}: primal differs by {dx:e}");
+                }
             }
             QpStatus::Infeasible => infeasible += 1,
             QpStatus::Failed => {}
@@ -188,6 +243,26 @@ fn infeasible_qps_get_the_same_verdict_as_clarabel() {
         infeasible >= COUNT / 2,
         "only {infeasible} of {COUNT} QPs infeasible"
     );
+}
+
+#[test]
+fn elastic_qps_are_solved_as_clarabel_solves_them() {
+    // With the human close ahead the normal QPs of the hard D-CBF are infeasible; their
+    // elastic QPs (every row relaxed, x_0's initial rows too) always have a solution.
+    for (k, kind) in [Kind::Dc, Kind::Dcbf, Kind::Scmpc, Kind::Ours]
+        .into_iter()
+        .enumerate()
+    {
+        let (solved, _) = agree_on(
+            kind,
+            elastic_qps(kind, 0.9, 0.05, 21 + k as u64, 10.0),
+            false,
+        );
+        assert_eq!(
+            solved, COUNT,
+            "{kind:?}: {solved} of {COUNT} elastic QPs solved"
+        );
+    }
 }
 
 #[test]
@@ -259,4 +334,19 @@ fn objective(st: &QpStructure, d: &QpData, x: &[f64]) -> f64 {
         }
     }
     f
+}
+
+#[test]
+fn the_elastic_qp_goes_to_clarabel_unless_asked_for() {
+    let (s, data) = elastic_qps(Kind::Dc, 0.9, 0.05, 2, 10.0);
+    let mut qp = StructuredQp::create(s.clone(), request(), &StructuredSettings::default());
+    assert!(!qp.is_structured());
+    let d = &data[0];
+    assert_eq!(qp.solve(&d.p, &d.q, &d.a, &d.b), QpStatus::Solved);
+    assert_eq!(qp.counts().fallback, 1);
+    let asked = StructuredSettings {
+        elastic: true,
+        ..StructuredSettings::default()
+    };
+    assert!(StructuredQp::create(s, request(), &asked).is_structured());
 }

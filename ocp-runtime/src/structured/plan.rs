@@ -44,9 +44,8 @@ pub(super) struct StagePlan {
     pub vars: Vec<usize>,
     /// State dimension (0 for the stage before stage 0).
     pub nx: usize,
-    /// Trailing separable extra variables: no Hessian entry with another variable, no entry in
-    /// the dynamics, no row shared with another separable variable. Their block of the stage's
-    /// Newton matrix is diagonal.
+    /// Trailing separable extra variables: those without an entry in the dynamics. Their rows
+    /// of the stage's Newton matrix are sparse (a slack's row, an elastic variable's row).
     pub separable: usize,
     /// First zero-cone row of the rows that give this stage's state (none without a state).
     pub fix_row: Option<usize>,
@@ -119,37 +118,12 @@ fn relaxed_rows(s: &QpStructure, covered: usize) -> Option<Vec<usize>> {
         .collect()
 }
 
-/// Which variables after the states and inputs are separable (see [`StagePlan::separable`]):
-/// in a row with several of them, only the last may be.
+/// Which variables after the states and inputs are separable (see
+/// [`StagePlan::separable`]): those without an entry in a zero-cone row.
 fn separable_extras(s: &QpStructure, first_extra: usize) -> Vec<bool> {
-    let mut coupled = vec![false; s.n - first_extra];
-    for j in first_extra..s.n {
-        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
-            if s.p_rowval[pos] != j {
-                coupled[j - first_extra] = true;
-            }
-        }
-    }
-    for j in 0..first_extra {
-        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
-            if s.p_rowval[pos] >= first_extra {
-                coupled[s.p_rowval[pos] - first_extra] = true;
-            }
-        }
-    }
-    let mut last_in_row: Vec<Option<usize>> = vec![None; s.m];
-    for j in first_extra..s.n {
-        for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
-            let r = s.a_rowval[pos];
-            if r < s.n_zero {
-                coupled[j - first_extra] = true;
-            }
-            if let Some(before) = last_in_row[r].replace(j) {
-                coupled[before - first_extra] = true;
-            }
-        }
-    }
-    coupled.iter().map(|c| !c).collect()
+    (first_extra..s.n)
+        .map(|j| (s.a_colptr[j]..s.a_colptr[j + 1]).all(|pos| s.a_rowval[pos] >= s.n_zero))
+        .collect()
 }
 
 impl Plan {

@@ -11,8 +11,8 @@
 const REGULARISATION: f64 = 1e-11;
 
 /// The matrices and vectors of one stage. Its local columns are the state `x` (`nx`), the
-/// eliminated block `u` and the separable block `s` (`ns`), whose block of `M_k` is diagonal
-/// and is eliminated first, by its diagonal.
+/// block `u` factored densely and the separable block `s` (`ns`), outside the dynamics,
+/// whose columns are eliminated first, one by one.
 #[derive(Clone, Debug)]
 pub(super) struct Stage {
     pub nw: usize,
@@ -31,7 +31,7 @@ pub(super) struct Stage {
     /// `M_k` with the cost-to-go of the next stage added; after the factorisation its
     /// `[x, u]` block holds the Schur complement of the separable block.
     pub m: Vec<f64>,
-    /// Inverse diagonal of the separable block, `ns`.
+    /// Inverse pivots of the separable columns, `ns`.
     dinv: Vec<f64>,
     /// Cholesky factor of the `u` block, `nv x nv`.
     l: Vec<f64>,
@@ -49,6 +49,8 @@ pub(super) struct Stage {
     pv: Vec<f64>,
     ff: Vec<f64>,
     mv: Vec<f64>,
+    /// Scratch: the columns of a separable column's nonzeros.
+    nz: Vec<usize>,
 }
 
 impl Stage {
@@ -76,6 +78,7 @@ impl Stage {
             pv: vec![0.0; nx],
             ff: vec![0.0; nv],
             mv: vec![0.0; nw],
+            nz: vec![0; nw],
         }
     }
 
@@ -111,26 +114,31 @@ impl Stage {
         }
     }
 
-    /// Eliminates the separable block by its diagonal, then factors the `u` block of the
-    /// Schur complement and forms the gain and `P_k`; false if a pivot is not positive.
+    /// Eliminates the separable columns one by one, the last first, each by its current
+    /// diagonal (their rows are sparse, so each elimination touches few entries), then
+    /// factors the `u` block of the Schur complement and forms the gain and `P_k`; false if a
+    /// pivot is not positive.
     fn eliminate(&mut self) -> bool {
         let (nx, nw, no) = (self.nx, self.nw, self.no());
         let nv = no - nx;
-        for i in 0..self.ns {
+        for i in (0..self.ns).rev() {
             let si = no + i;
             let d = self.m[si * nw + si] + REGULARISATION;
             if !(d > 0.0) {
                 return false;
             }
             self.dinv[i] = 1.0 / d;
-            for a in 0..no {
-                let mas = self.m[a * nw + si];
-                if mas == 0.0 {
-                    continue;
+            let mut nnz = 0;
+            for b in 0..si {
+                if self.m[si * nw + b] != 0.0 {
+                    self.nz[nnz] = b;
+                    nnz += 1;
                 }
-                let t = mas * self.dinv[i];
-                for b in a..no {
-                    let v = t * self.m[si * nw + b];
+            }
+            for (t, &a) in self.nz[..nnz].iter().enumerate() {
+                let scaled = self.m[a * nw + si] * self.dinv[i];
+                for &b in &self.nz[t..nnz] {
+                    let v = scaled * self.m[si * nw + b];
                     self.m[a * nw + b] -= v;
                     if b != a {
                         self.m[b * nw + a] -= v;
@@ -186,10 +194,10 @@ impl Stage {
                 self.mv[j] += acc;
             }
         }
-        for i in 0..self.ns {
+        for i in (0..self.ns).rev() {
             let si = no + i;
             let t = self.mv[si] * self.dinv[i];
-            for a in 0..no {
+            for a in 0..si {
                 self.mv[a] -= self.m[a * nw + si] * t;
             }
         }
@@ -220,7 +228,7 @@ impl Stage {
         for i in 0..self.ns {
             let si = no + i;
             let mut acc = self.mv[si];
-            for a in 0..no {
+            for a in 0..si {
                 acc += self.m[si * nw + a] * self.dw[a];
             }
             self.dw[si] = -acc * self.dinv[i];

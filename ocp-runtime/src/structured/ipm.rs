@@ -185,7 +185,7 @@ impl Ipm {
             for &(pos, e) in &row.entries {
                 match e {
                     Entry::Local(l) => tmp[l] += a[pos],
-                    Entry::Next(i) => {
+                    Entry::Next(i, _) => {
                         for (t, f) in tmp.iter_mut().zip(&st.f[i * st.nw..(i + 1) * st.nw]) {
                             *t += a[pos] * f;
                         }
@@ -444,9 +444,7 @@ impl Ipm {
         for (row, &z) in self.plan.rows.iter().zip(&self.z) {
             for &(pos, e) in &row.entries {
                 match e {
-                    Entry::Next(i) => {
-                        y[self.plan.stages[row.stage].dyn_row.unwrap_or(0) + i] += z * a[pos]
-                    }
+                    Entry::Next(_, r) => y[r] += z * a[pos],
                     Entry::Initial(i) => y[i] += z * a[pos],
                     Entry::Local(_) => {}
                 }

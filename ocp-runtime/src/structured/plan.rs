@@ -21,8 +21,9 @@ use crate::qp::QpStructure;
 pub(super) enum Entry {
     /// On the local variable `local` of the row's stage.
     Local(usize),
-    /// On component `i` of the next state, replaced through the dynamics.
-    Next(usize),
+    /// On component `i` of the next state, replaced through the dynamics: `(i, the
+    /// zero-cone row that gives it)`.
+    Next(usize, usize),
     /// On component `i` of `x_0`, a constant.
     Initial(usize),
 }
@@ -150,23 +151,7 @@ impl Plan {
             offset: usize::from(!fixed_x0),
         };
         let by_row = rows_of(s);
-        // The stage of every variable: the layout's, then each relaxing variable's row's.
-        let mut stage_of: Vec<(usize, bool)> = (0..covered).map(|j| l.stage_of(lay, j)).collect();
-        for &r in &relaxed {
-            let stage = if r < nx {
-                0
-            } else if r < s.n_zero {
-                l.offset + (r - nx) / nx
-            } else {
-                let core: Vec<(usize, usize)> = by_row[r - s.n_zero]
-                    .iter()
-                    .copied()
-                    .filter(|e| e.1 < covered)
-                    .collect();
-                row_stage(&core, &stage_of, fixed_x0)?
-            };
-            stage_of.push((stage, false));
-        }
+        let stage_of = variable_stages(s, lay, &l, &relaxed, &by_row, fixed_x0)?;
         let mut stages = stage_plans(&l);
         let separable = separable_extras(s, first_extra);
         let at = local_columns(&mut stages, &stage_of, &separable, first_extra);
@@ -195,6 +180,36 @@ impl Plan {
             relaxes_rows: covered < s.n,
         })
     }
+}
+
+/// The internal stage of every variable and whether it is a state: the layout's, then for
+/// each variable beyond it the stage of the row it relaxes.
+fn variable_stages(
+    s: &QpStructure,
+    lay: &StageLayout,
+    l: &Layout,
+    relaxed: &[usize],
+    by_row: &[Vec<(usize, usize)>],
+    fixed_x0: bool,
+) -> Option<Vec<(usize, bool)>> {
+    let covered = s.n - relaxed.len();
+    let mut stage_of: Vec<(usize, bool)> = (0..covered).map(|j| l.stage_of(lay, j)).collect();
+    for &r in relaxed {
+        let stage = if r < l.nx {
+            0
+        } else if r < s.n_zero {
+            l.offset + (r - l.nx) / l.nx
+        } else {
+            let core: Vec<(usize, usize)> = by_row[r - s.n_zero]
+                .iter()
+                .copied()
+                .filter(|e| e.1 < covered)
+                .collect();
+            row_stage(&core, &stage_of, fixed_x0)?
+        };
+        stage_of.push((stage, false));
+    }
+    Some(stage_of)
 }
 
 /// The entries `(position, variable)` of every non-negative row.
@@ -336,14 +351,9 @@ fn row_plan(
             cols.push(l);
             Entry::Local(l)
         } else {
-            cols.extend(
-                stages[stage]
-                    .dynamics
-                    .iter()
-                    .filter(|d| d.1 == l)
-                    .map(|d| d.2),
-            );
-            Entry::Next(l)
+            let st = &stages[stage];
+            cols.extend(st.dynamics.iter().filter(|d| d.1 == l).map(|d| d.2));
+            Entry::Next(l, st.dyn_row? + l)
         };
         plan.push((pos, entry));
     }

@@ -204,7 +204,7 @@ impl Ipm {
 
     /// The first iterate, from the roll-out of the dynamics with the other variables zero:
     /// the least-squares point `min 1/2 w'Pw + q'w + 1/2 |Cw - h|^2` on the dynamics, its
-    /// slacks `s = h - Cw` and duals `z = -s`, each shifted to a least entry of at least 1.
+    /// slacks `s = h - Cw` and duals `z = -s`, shifted as Mehrotra's starting point is.
     /// False if its Newton system cannot be factored.
     fn start(&mut self) -> bool {
         if self.plan.fixed_x0 {

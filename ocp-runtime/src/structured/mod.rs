@@ -44,6 +44,8 @@ pub struct StructuredCounts {
 /// The Riccati interior point over a QP's stages, with Clarabel for what it does not finish.
 pub struct StructuredQp {
     ipm: Option<ipm::Ipm>,
+    /// Lengths of the values `p`, `q`, `a`, `b` a solve must be given.
+    lengths: [usize; 4],
     fallback: ClarabelQp,
     tol: f64,
     deadline: Option<Instant>,
@@ -76,6 +78,7 @@ impl QpBackend for StructuredQp {
         let (n, m) = (structure.n, structure.m);
         StructuredQp {
             ipm,
+            lengths: [structure.p_rowval.len(), n, structure.a_rowval.len(), m],
             fallback: ClarabelQp::create(structure, request, &settings.fallback),
             tol: request.tol,
             deadline: None,
@@ -89,6 +92,9 @@ impl QpBackend for StructuredQp {
 
     fn solve(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> QpStatus {
         self.iterations = 0;
+        if [p.len(), q.len(), a.len(), b.len()] != self.lengths {
+            return QpStatus::Failed;
+        }
         if let Some(ipm) = self.ipm.as_mut() {
             let outcome = ipm.solve(
                 p,

@@ -350,3 +350,13 @@ fn the_elastic_qp_goes_to_clarabel_unless_asked_for() {
     };
     assert!(StructuredQp::create(s, request(), &asked).is_structured());
 }
+
+#[test]
+fn values_of_the_wrong_length_fail_the_solve() {
+    let (s, data) = qps(Kind::Dc, 3.0, 0.05, 1);
+    let mut qp = StructuredQp::create(s, request(), &StructuredSettings::default());
+    let d = &data[0];
+    assert_eq!(qp.solve(&d.p, &d.q, &d.a[1..], &d.b), QpStatus::Failed);
+    assert_eq!(qp.solve(&d.p, &d.q[1..], &d.a, &d.b), QpStatus::Failed);
+    assert_eq!(qp.solve(&d.p, &d.q, &d.a, &d.b), QpStatus::Solved);
+}

@@ -28,6 +28,58 @@ pub(super) enum Outcome {
     Unfinished,
 }
 
+/// The non-negative rows `C` in stage-wise form: each row's local columns (of its stage) and
+/// their values, rows one after the other.
+#[derive(Clone, Debug)]
+struct Rows {
+    ptr: Vec<usize>,
+    cols: Vec<usize>,
+    val: Vec<f64>,
+}
+
+impl Rows {
+    fn new(plan: &Plan) -> Self {
+        let mut ptr = vec![0];
+        let mut cols = Vec::new();
+        for r in &plan.rows {
+            cols.extend_from_slice(&r.cols);
+            ptr.push(cols.len());
+        }
+        Rows {
+            val: vec![0.0; cols.len()],
+            ptr,
+            cols,
+        }
+    }
+
+    /// Row `r`: its local columns and values.
+    fn row(&self, r: usize) -> (&[usize], &[f64]) {
+        let span = self.ptr[r]..self.ptr[r + 1];
+        (&self.cols[span.clone()], &self.val[span])
+    }
+
+    /// Sets row `r`'s values from the dense row `dense` over its stage.
+    fn gather(&mut self, r: usize, dense: &[f64]) {
+        for t in self.ptr[r]..self.ptr[r + 1] {
+            self.val[t] = dense[self.cols[t]];
+        }
+    }
+
+    /// `c_r' w` for the stage vector `w`.
+    fn dot(&self, r: usize, w: &[f64]) -> f64 {
+        let (cols, vals) = self.row(r);
+        cols.iter().zip(vals).map(|(&c, v)| v * w[c]).sum()
+    }
+
+    /// `out += y c_r` for the stage vector `out`.
+    fn add_to(&self, r: usize, y: f64, out: &mut [f64]) {
+        let (cols, vals) = self.row(r);
+        for (&c, v) in cols.iter().zip(vals) {
+            out[c] += v * y;
+        }
+    }
+}
+
 /// The interior point with every buffer of its structure.
 #[derive(Clone, Debug)]
 pub(super) struct Ipm {
@@ -40,10 +92,8 @@ pub(super) struct Ipm {
     /// `C' y` of a certificate of infeasibility, and its multipliers.
     rd_inf: Vec<Vec<f64>>,
     lam_inf: Vec<f64>,
-    /// Rows: start of each row's columns, the local columns and the values of `C`.
-    ptr: Vec<usize>,
-    cols: Vec<usize>,
-    val: Vec<f64>,
+    /// `C`, row by row on the local columns of each row's stage.
+    c: Rows,
     h: Vec<f64>,
     s: Vec<f64>,
     z: Vec<f64>,
@@ -73,12 +123,6 @@ impl Ipm {
             })
             .collect();
         let w = st.iter().map(|s| vec![0.0; s.nw]).collect::<Vec<_>>();
-        let mut ptr = vec![0];
-        let mut cols = Vec::new();
-        for r in &plan.rows {
-            cols.extend_from_slice(&r.cols);
-            ptr.push(cols.len());
-        }
         let nr = plan.rows.len();
         let nw_max = st.iter().map(|s| s.nw).max().unwrap_or(0);
         Ipm {
@@ -87,9 +131,7 @@ impl Ipm {
             lam_inf: vec![0.0; plan.n_zero],
             w,
             st,
-            val: vec![0.0; cols.len()],
-            ptr,
-            cols,
+            c: Rows::new(&plan),
             h: vec![0.0; nr],
             s: vec![0.0; nr],
             z: vec![0.0; nr],
@@ -195,9 +237,7 @@ impl Ipm {
                 }
             }
             self.h[r] = rhs;
-            for t in self.ptr[r]..self.ptr[r + 1] {
-                self.val[t] = tmp[self.cols[t]];
-            }
+            self.c.gather(r, tmp);
         }
         true
     }
@@ -259,10 +299,7 @@ impl Ipm {
     /// `C w` per row.
     fn row_products(&mut self) {
         for (r, row) in self.plan.rows.iter().enumerate() {
-            let w = &self.w[row.stage];
-            self.cw[r] = (self.ptr[r]..self.ptr[r + 1])
-                .map(|t| self.val[t] * w[self.cols[t]])
-                .sum();
+            self.cw[r] = self.c.dot(r, &self.w[row.stage]);
         }
     }
 
@@ -301,10 +338,7 @@ impl Ipm {
             }
         }
         for (r, row) in self.plan.rows.iter().enumerate() {
-            let rd = &mut self.rd[row.stage];
-            for t in self.ptr[r]..self.ptr[r + 1] {
-                rd[self.cols[t]] += self.val[t] * self.z[r];
-            }
+            self.c.add_to(r, self.z[r], &mut self.rd[row.stage]);
         }
         pobj
     }
@@ -325,10 +359,7 @@ impl Ipm {
         for (r, row) in self.plan.rows.iter().enumerate() {
             let y = self.z[r] / zmax;
             margin += y * (self.cw[r] - self.h[r]);
-            let out = &mut self.rd_inf[row.stage];
-            for t in self.ptr[r]..self.ptr[r + 1] {
-                out[self.cols[t]] += self.val[t] * y;
-            }
+            self.c.add_to(r, y, &mut self.rd_inf[row.stage]);
         }
         margin > 0.0
             && reduced_residual(&self.plan, &self.st, &self.rd_inf, &mut self.lam_inf)
@@ -382,13 +413,8 @@ impl Ipm {
             st.m.copy_from_slice(&st.h);
         }
         for (r, row) in self.plan.rows.iter().enumerate() {
-            let span = self.ptr[r]..self.ptr[r + 1];
-            riccati::add_rows(
-                &mut self.st[row.stage],
-                &self.cols[span.clone()],
-                &self.val[span],
-                self.z[r] / self.s[r],
-            );
+            let (cols, vals) = self.c.row(r);
+            riccati::add_rows(&mut self.st[row.stage], cols, vals, self.z[r] / self.s[r]);
         }
         riccati::factor(&mut self.st)
     }
@@ -399,17 +425,11 @@ impl Ipm {
             st.q.copy_from_slice(rd);
         }
         for (r, row) in self.plan.rows.iter().enumerate() {
-            let st = &mut self.st[row.stage];
-            for t in self.ptr[r]..self.ptr[r + 1] {
-                st.q[self.cols[t]] += self.val[t] * self.v[r];
-            }
+            self.c.add_to(r, self.v[r], &mut self.st[row.stage].q);
         }
         riccati::solve(&mut self.st);
         for (r, row) in self.plan.rows.iter().enumerate() {
-            let dw = &self.st[row.stage].dw;
-            let cd: f64 = (self.ptr[r]..self.ptr[r + 1])
-                .map(|t| self.val[t] * dw[self.cols[t]])
-                .sum();
+            let cd = self.c.dot(r, &self.st[row.stage].dw);
             self.ds[r] = -self.ri[r] - cd;
             self.dz[r] = self.v[r] + self.z[r] / self.s[r] * cd;
         }

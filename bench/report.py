@@ -102,48 +102,49 @@ def timing_table(groups):
     return out
 
 
-def has_structured(rows):
-    return all("structured" in r and r.get("profile_structured") for r in rows)
+def has_clarabel(rows):
+    return all("clarabel" in r and r.get("profile_clarabel") for r in rows)
 
 
-def structured_table(groups):
-    """Our SQP with Clarabel and with the structured QP backend on the same instances: solved
-    counts, median and p99 wall time, their ratios, and warm IPOPT over the structured SQP."""
-    out = ["| robot | controller | inst. | solved Clarabel / structured | SQP med | SQP p99 "
-           "| structured med | structured p99 | SQP/structured med | SQP/structured p99 "
-           "| IPOPT warm/structured med | IPOPT warm/structured p99 |",
+def clarabel_table(groups):
+    """Our SQP with the default (structured) backend and with Clarabel alone on the same
+    instances: solved counts, median and p99 wall time, their ratios, and warm IPOPT over the
+    SQP with Clarabel alone."""
+    out = ["| robot | controller | inst. | solved structured / Clarabel | SQP med | SQP p99 "
+           "| Clarabel med | Clarabel p99 | Clarabel/SQP med | Clarabel/SQP p99 "
+           "| IPOPT warm/Clarabel med | IPOPT warm/Clarabel p99 |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for robot, ctrl, sel in groups:
-        t = dict(times(sel), structured=[r["structured"]["t_median"] for r in sel])
-        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "structured", "warm")}
+        t = dict(times(sel), clarabel=[r["clarabel"]["t_median"] for r in sel])
+        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "clarabel", "warm")}
         solved = "{} / {}".format(sum(r["sqp"]["success"] for r in sel),
-                                  sum(r["structured"]["success"] for r in sel))
+                                  sum(r["clarabel"]["success"] for r in sel))
         out.append(
             f"| {robot} | {ctrl} | {len(sel)} | {solved} | {ms(s['sqp'][50])} "
-            f"| {ms(s['sqp'][99])} | {ms(s['structured'][50])} | {ms(s['structured'][99])} "
-            f"| {ratio(s['sqp'][50], s['structured'][50])} "
-            f"| {ratio(s['sqp'][99], s['structured'][99])} "
-            f"| {ratio(s['warm'][50], s['structured'][50])} "
-            f"| {ratio(s['warm'][99], s['structured'][99])} |")
+            f"| {ms(s['sqp'][99])} | {ms(s['clarabel'][50])} | {ms(s['clarabel'][99])} "
+            f"| {ratio(s['clarabel'][50], s['sqp'][50])} "
+            f"| {ratio(s['clarabel'][99], s['sqp'][99])} "
+            f"| {ratio(s['warm'][50], s['clarabel'][50])} "
+            f"| {ratio(s['warm'][99], s['clarabel'][99])} |")
     return out
 
 
-def structured_section(rows, groups):
-    """The table of the structured QP backend and its QP times; empty for an older run."""
-    if not has_structured(rows):
+def clarabel_section(rows, groups):
+    """The table of the SQP with Clarabel alone and its QP times; empty for an older run."""
+    if not has_clarabel(rows):
         return []
-    same = sum(r["sqp"]["status"] == r["structured"]["status"] for r in rows)
-    close = sum(r["sqp"]["status"] == r["structured"]["status"]
-                and du(r["sqp"]["u0"], r["structured"]["u0"]) <= 1e-6 for r in rows)
-    lines = ["", "Our SQP with the structured QP backend (`StructuredQp`: the Riccati interior "
-             "point, Clarabel for what it does not finish and for the elastic QPs) beside the "
-             "same SQP with Clarabel, timed in the same replays (wall time in ms); the status "
-             f"is the same on {same} of {len(rows)} instances, and u0 within 1e-6 on {close} "
-             "of those:", ""]
-    lines += structured_table(groups)
-    lines += ["", "QP time per SQP iteration with the structured backend (its replay with the "
-              "timers on; read as the table for Clarabel below):", ""]
-    lines += backend_table(rows, "profile_structured")
+    same = sum(r["sqp"]["status"] == r["clarabel"]["status"] for r in rows)
+    close = sum(r["sqp"]["status"] == r["clarabel"]["status"]
+                and du(r["sqp"]["u0"], r["clarabel"]["u0"]) <= 1e-6 for r in rows)
+    lines = ["", "Our SQP with Clarabel alone (`ClarabelQp`) beside the same SQP with the "
+             "default backend (`StructuredQp`: the Riccati interior point, Clarabel for what it "
+             "does not finish and for the elastic QPs), timed in the same replays (wall time in "
+             f"ms); the status is the same on {same} of {len(rows)} instances, and u0 within "
+             f"1e-6 on {close} of those:", ""]
+    lines += clarabel_table(groups)
+    lines += ["", "QP time per SQP iteration with Clarabel alone (its replay with the timers "
+              "on; read as the table for the default backend below):", ""]
+    lines += backend_table(rows, "profile_clarabel")
     return lines
 
 
@@ -270,21 +271,21 @@ def verdict_table(rows):
 # The solver's phases (ocp_runtime::Phase names) as the tables show them.
 PHASES = [("functions", "f, g, c"), ("jacobian", "Jacobian"), ("hessian", "Hessian"),
           ("assembly", "assembly"), ("guessed_qp", "guess answered"),
-          ("failed_guess", "guess failed"), ("backend_qp", "Clarabel"),
+          ("failed_guess", "guess failed"), ("backend_qp", "backend QPs"),
           ("elastic_qp", "elastic QPs"), ("line_search", "line search"),
           ("restarts", "restarts"), ("other", "other")]
 # The QP backends: the guessed active set and the backend, and the phases that hold their QPs,
-# for the replay with Clarabel ("profile") and with the structured backend
-# ("profile_structured", whose elastic QPs go to Clarabel).
+# for the replay with the default backend ("profile": the structured one, whose elastic QPs go
+# to Clarabel) and with Clarabel alone ("profile_clarabel").
 BACKENDS = {
     "profile": [("guessed active set, answered", "guessed_qp"),
                 ("guessed active set, not answered", "failed_guess"),
-                ("Clarabel: steps, corrections, tight QPs", "backend_qp"),
+                ("structured: steps, corrections, tight QPs", "backend_qp"),
                 ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")],
-    "profile_structured": [("guessed active set, answered", "guessed_qp"),
-                           ("guessed active set, not answered", "failed_guess"),
-                           ("structured: steps, corrections, tight QPs", "backend_qp"),
-                           ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")],
+    "profile_clarabel": [("guessed active set, answered", "guessed_qp"),
+                         ("guessed active set, not answered", "failed_guess"),
+                         ("Clarabel: steps, corrections, tight QPs", "backend_qp"),
+                         ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")],
 }
 
 
@@ -471,7 +472,7 @@ def section(args, ours, ipopt, groups):
     ]
     lines += timing_table(groups)
     lines += peers_section(ours, rows, groups)
-    lines += structured_section(rows, groups)
+    lines += clarabel_section(rows, groups)
     lines += ["", "First-input agreement (max |du0| over both components) and per-instance time "
               "ratios:", ""]
     lines += agreement_table(groups)

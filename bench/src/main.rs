@@ -119,7 +119,7 @@ fn record(args: &Args) -> Result<Vec<Instance>, String> {
 fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result<Replays, String> {
     let mut sqp = vec![Timing::default(); all.len()];
     let mut rti = vec![Timing::default(); all.len()];
-    let mut structured = vec![Timing::default(); all.len()];
+    let mut clarabel = vec![Timing::default(); all.len()];
     let mut open_t = vec![OpenTiming::default(); all.len()];
     let mut specs: Vec<&str> = all.iter().map(|i| i.spec).collect();
     specs.dedup();
@@ -148,7 +148,7 @@ fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result
         let mut out = Timings {
             sqp: &mut sqp,
             rti: &mut rti,
-            structured: &mut structured,
+            clarabel: &mut clarabel,
         };
         for (t, idx) in timed.iter_mut().zip(&by_spec) {
             t.replay(all, idx, &mut out);
@@ -159,18 +159,18 @@ fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result
         eprintln!("replay {}/{repeat} done", rep + 1);
     }
     let mut profiles = vec![None; all.len()];
-    let mut profiles_structured = vec![None; all.len()];
+    let mut profiles_clarabel = vec![None; all.len()];
     for (t, idx) in timed.iter_mut().zip(&by_spec) {
-        t.profile(all, idx, [&mut profiles, &mut profiles_structured]);
+        t.profile(all, idx, [&mut profiles, &mut profiles_clarabel]);
     }
     eprintln!("replay with the per-phase timers done");
     let open = open.map(|s| (s, open_t));
     Ok(Replays {
         sqp,
         rti,
-        structured,
+        clarabel,
         profiles,
-        profiles_structured,
+        profiles_clarabel,
         open,
     })
 }
@@ -179,12 +179,12 @@ fn replay(all: &[Instance], repeat: u32, open: Option<open::Settings>) -> Result
 struct Replays {
     sqp: Vec<Timing>,
     rti: Vec<Timing>,
-    /// Full SQP with the structured QP backend.
-    structured: Vec<Timing>,
-    /// The replay with the timers on (`None` only for an instance not replayed), with
-    /// Clarabel and with the structured backend.
+    /// Full SQP with Clarabel alone.
+    clarabel: Vec<Timing>,
+    /// The replay with the timers on (`None` only for an instance not replayed), with the
+    /// default backend and with Clarabel alone.
     profiles: Vec<Option<Profile>>,
-    profiles_structured: Vec<Option<Profile>>,
+    profiles_clarabel: Vec<Option<Profile>>,
     /// OpEn's settings and replays (`None` with `--no-open`).
     open: Option<(open::Settings, Vec<OpenTiming>)>,
 }
@@ -200,11 +200,11 @@ fn run(args: &Args) -> Result<(), String> {
     output::write(&args.instances, &output::instances_json(&all))?;
     let run = json!({ "cases": args.cases, "repeat": args.repeat, "gamma": args.gamma });
     let open = r.open.as_ref().map(|(s, t)| (s, t.as_slice()));
-    let structured = (&r.structured[..], &r.profiles_structured[..]);
-    let timings = output::timings_json(&all, &r.sqp, &r.rti, structured, &r.profiles, open, run);
+    let clarabel = (&r.clarabel[..], &r.profiles_clarabel[..]);
+    let timings = output::timings_json(&all, &r.sqp, &r.rti, clarabel, &r.profiles, open, run);
     output::write(&args.timings, &timings)?;
     output::print_summary(&all, &r.sqp, &r.rti, args.cases, args.repeat as usize);
-    output::print_structured(&r.sqp, &r.structured);
+    output::print_clarabel(&r.sqp, &r.clarabel);
     if let Some((settings, open)) = open {
         output::print_open(settings, &r.sqp, open);
     }

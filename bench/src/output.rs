@@ -140,7 +140,7 @@ pub fn timings_json(
     all: &[Instance],
     sqp: &[Timing],
     rti: &[Timing],
-    structured: (&[Timing], &[Option<Profile>]),
+    clarabel: (&[Timing], &[Option<Profile>]),
     profiles: &[Option<Profile>],
     open: Option<(&Settings, &[OpenTiming])>,
     run: Value,
@@ -155,8 +155,8 @@ pub fn timings_json(
             "sqp": timing_json(&sqp[id]),
             "rti": timing_json(&rti[id]),
             "profile": profile_json(&profiles[id]),
-            "structured": timing_json(&structured.0[id]),
-            "profile_structured": profile_json(&structured.1[id]),
+            "clarabel": timing_json(&clarabel.0[id]),
+            "profile_clarabel": profile_json(&clarabel.1[id]),
         });
         if let (Some((_, open)), Value::Object(m)) = (open, &mut body) {
             m.insert("open".to_string(), open_json(&open[id]));
@@ -241,36 +241,36 @@ pub fn print_summary(all: &[Instance], sqp: &[Timing], rti: &[Timing], cases: u3
     }
 }
 
-/// Prints the full SQP with the structured QP backend against the same SQP with Clarabel:
-/// statuses and first inputs that agree, and the median and p99 of the per-instance median
-/// times with their ratios.
-pub fn print_structured(sqp: &[Timing], structured: &[Timing]) {
+/// Prints the full SQP with Clarabel alone against the same SQP with the default (structured)
+/// backend: statuses and first inputs that agree, and the median and p99 of the per-instance
+/// median times with their ratios.
+pub fn print_clarabel(sqp: &[Timing], clarabel: &[Timing]) {
     let same_status = sqp
         .iter()
-        .zip(structured)
+        .zip(clarabel)
         .filter(|(a, b)| a.status == b.status)
         .count();
     let du0: Vec<f64> = sqp
         .iter()
-        .zip(structured)
+        .zip(clarabel)
         .filter(|(a, b)| a.status == b.status)
         .map(|(a, b)| max_abs_diff(&a.u0, &b.u0))
         .collect();
     let close = du0.iter().filter(|&&d| d <= 1e-6).count();
-    let tc: Vec<f64> = sqp.iter().map(|t| median(&t.times)).collect();
-    let ts: Vec<f64> = structured.iter().map(|t| median(&t.times)).collect();
-    let (mc, pc) = (median(&tc), percentile(&tc, 99.0));
+    let ts: Vec<f64> = sqp.iter().map(|t| median(&t.times)).collect();
+    let tc: Vec<f64> = clarabel.iter().map(|t| median(&t.times)).collect();
     let (ms, ps) = (median(&ts), percentile(&ts, 99.0));
+    let (mc, pc) = (median(&tc), percentile(&tc, 99.0));
     println!(
-        "structured QP backend: same status on {same_status} of {}, |du0| <= 1e-6 on {close} of them",
+        "Clarabel alone: same status on {same_status} of {}, |du0| <= 1e-6 on {close} of them",
         sqp.len()
     );
     println!(
-        "  SQP with Clarabel {:.3} ms median, {:.3} ms p99; with the structured backend {:.3} ms, {:.3} ms ({:.2}x, {:.2}x)",
-        mc * 1e3,
-        pc * 1e3,
+        "  SQP with the structured backend {:.3} ms median, {:.3} ms p99; with Clarabel alone {:.3} ms, {:.3} ms (structured {:.2}x, {:.2}x faster)",
         ms * 1e3,
         ps * 1e3,
+        mc * 1e3,
+        pc * 1e3,
         mc / ms,
         pc / ps,
     );

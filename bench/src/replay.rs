@@ -5,7 +5,7 @@
 
 use crate::record::{controller_settings, Instance};
 use ocp_runtime::{
-    OcpModel, OcpSolver, PhaseTimes, QpBackend, SolveStatus, SqpMode, SqpSettings, StructuredQp,
+    ClarabelQp, OcpModel, OcpSolver, PhaseTimes, QpBackend, SolveStatus, SqpMode, SqpSettings,
 };
 use problems::registry::{Kind, ModelOp};
 use std::time::Instant;
@@ -34,30 +34,30 @@ pub struct Profile {
     pub phases: PhaseTimes,
 }
 
-/// The solvers of one model: full SQP and RTI, closed-loop settings otherwise, full SQP with
-/// the structured QP backend ([`StructuredQp`]), and full SQP with the per-phase timers on,
-/// with either backend.
+/// The solvers of one model: full SQP and RTI with the default QP backend, closed-loop
+/// settings otherwise, full SQP with Clarabel alone ([`ClarabelQp`]), and full SQP with the
+/// per-phase timers on, with either backend.
 struct Timed<M: OcpModel> {
     sqp: OcpSolver<M>,
     rti: OcpSolver<M>,
-    structured: OcpSolver<M, StructuredQp>,
+    clarabel: OcpSolver<M, ClarabelQp>,
     profiled: OcpSolver<M>,
-    profiled_structured: OcpSolver<M, StructuredQp>,
+    profiled_clarabel: OcpSolver<M, ClarabelQp>,
 }
 
 /// The replays of one instance by each solver of [`Timed`].
 pub struct Timings<'a> {
     pub sqp: &'a mut [Timing],
     pub rti: &'a mut [Timing],
-    pub structured: &'a mut [Timing],
+    pub clarabel: &'a mut [Timing],
 }
 
 /// Timed replays of the instances of one model, whichever it is.
 pub trait Replay {
     /// Replays the instances `idx` of `all` once with each solver.
     fn replay(&mut self, all: &[Instance], idx: &[usize], out: &mut Timings);
-    /// Replays the instances `idx` of `all` once with full SQP and the timers on, with
-    /// Clarabel (`out[0]`) and the structured backend (`out[1]`).
+    /// Replays the instances `idx` of `all` once with full SQP and the timers on, with the
+    /// default backend (`out[0]`) and Clarabel alone (`out[1]`).
     fn profile(&mut self, all: &[Instance], idx: &[usize], out: [&mut [Option<Profile>]; 2]);
 }
 
@@ -66,17 +66,17 @@ impl<M: OcpModel> Replay for Timed<M> {
         for &i in idx {
             replay_one(&mut self.sqp, &all[i], &mut out.sqp[i]);
             replay_one(&mut self.rti, &all[i], &mut out.rti[i]);
-            replay_one(&mut self.structured, &all[i], &mut out.structured[i]);
+            replay_one(&mut self.clarabel, &all[i], &mut out.clarabel[i]);
         }
     }
 
     fn profile(&mut self, all: &[Instance], idx: &[usize], out: [&mut [Option<Profile>]; 2]) {
-        let [clarabel, structured] = out;
+        let [default, clarabel] = out;
         for &i in idx {
-            clarabel[i] = Some(profile_one(&mut self.sqp, &mut self.profiled, &all[i]));
-            structured[i] = Some(profile_one(
-                &mut self.structured,
-                &mut self.profiled_structured,
+            default[i] = Some(profile_one(&mut self.sqp, &mut self.profiled, &all[i]));
+            clarabel[i] = Some(profile_one(
+                &mut self.clarabel,
+                &mut self.profiled_clarabel,
                 &all[i],
             ));
         }
@@ -117,7 +117,7 @@ impl ModelOp for NewTimed {
             ..full
         };
         let solver = |s| OcpSolver::new(M::default(), s).map_err(|e| e.to_string());
-        let structured = |s| {
+        let clarabel = |s| {
             OcpSolver::with_backend(M::default(), s, &Default::default()).map_err(|e| e.to_string())
         };
         let profiled = SqpSettings {
@@ -127,9 +127,9 @@ impl ModelOp for NewTimed {
         Ok(Box::new(Timed::<M> {
             sqp: solver(full)?,
             rti: solver(rti)?,
-            structured: structured(full)?,
+            clarabel: clarabel(full)?,
             profiled: solver(profiled)?,
-            profiled_structured: structured(profiled)?,
+            profiled_clarabel: clarabel(profiled)?,
         }))
     }
 }

@@ -3,9 +3,10 @@
 
 use crate::convexify::Convexifier;
 use crate::qp::QpAssembly;
+use crate::qp::QpBackend;
 use crate::test_common as common;
-use crate::{Nlp, OcpNlp, OcpSolver, SqpSettings};
-use common::{crowd, human_ahead, set_crowd, step, Di, Kind};
+use crate::{ClarabelQp, Nlp, OcpNlp, OcpSolver, SqpSettings, StructuredCounts};
+use common::{crowd, human_ahead, human_ahead_with, set_crowd, step, Di, Kind};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -92,19 +93,34 @@ fn evaluation_and_assembly_do_not_allocate() {
     assert_eq!(count, 0);
 }
 
-/// Whole solves after the first two. Clarabel 0.11 allocates exactly once per `solve()`: its
-/// internal timer tree (`InnerTimer::reset` clears a `HashMap` of sub-timers, dropping the
-/// nested maps that the next `start` re-creates). Everything else is allocation-free, the QPs
-/// answered from a guessed active set included, so the count must equal the number of QPs
-/// that went to Clarabel (`SolveResult::backend_qps`).
-#[test]
-fn repeated_solves_allocation_count() {
-    let mut s = OcpSolver::new(Di(Kind::Ours), SqpSettings::default()).unwrap();
+/// QPs the structured backends of `s` have handed to Clarabel, and answered themselves, so
+/// far.
+fn structured(s: &OcpSolver<Di>) -> [usize; 2] {
+    let backends = s.sqp().backends();
+    let sum = |f: fn(StructuredCounts) -> usize| backends.iter().map(|b| f(b.counts())).sum();
+    [sum(|c| c.fallback), sum(|c| c.riccati)]
+}
+
+/// What the counted solves of a test did: QPs, guessed QPs, backend QPs, allocations, and the
+/// change of `marker` (counts of the backend's own, zero for one without).
+type Counts = (usize, usize, usize, usize, [usize; 2]);
+
+/// The change of a marker's counts.
+fn delta(before: [usize; 2], after: [usize; 2]) -> [usize; 2] {
+    [after[0] - before[0], after[1] - before[1]]
+}
+
+/// Ten warm solves of a robot crossing the crowd, after two of warm-up (the QP solvers are
+/// created at the first QP), counted.
+fn crowd_solves<B: QpBackend>(
+    s: &mut OcpSolver<Di, B>,
+    marker: fn(&OcpSolver<Di, B>) -> [usize; 2],
+) -> Counts {
     s.set_params(&Di(Kind::Ours).params([6.0, 0.0], 0.1))
         .unwrap();
     let people = crowd();
     let mut x = [0.0; 4];
-    let run = |s: &mut OcpSolver<Di>, t: usize, x: &mut [f64; 4]| {
+    let run = |s: &mut OcpSolver<Di, B>, t: usize, x: &mut [f64; 4]| {
         s.set_initial_state(x).unwrap();
         set_crowd(s, &people, t as f64 * 0.2, 0.2);
         let r = s.solve();
@@ -114,14 +130,14 @@ fn repeated_solves_allocation_count() {
         let qps = r.sqp_iterations + r.elastic_iterations + r.soc_iterations;
         (qps, r.guessed_qps, r.backend_qps)
     };
-    // Warm-up: the QP solver is created at the first QP.
     for t in 0..2 {
-        run(&mut s, t, &mut x);
+        run(s, t, &mut x);
     }
+    let mark = marker(s);
     let (mut qps, mut guessed, mut backend) = (0, 0, 0);
     let (_, count) = counted(|| {
         for t in 2..12 {
-            let (q, g, b) = run(&mut s, t, &mut x);
+            let (q, g, b) = run(s, t, &mut x);
             qps += q;
             guessed += g;
             backend += b;
@@ -132,20 +148,54 @@ fn repeated_solves_allocation_count() {
         guessed > 0,
         "no QP was answered from its guessed active set"
     );
+    (qps, guessed, backend, count, delta(mark, marker(s)))
+}
+
+/// Whole solves with Clarabel alone. Clarabel 0.11 allocates exactly once per `solve()`: its
+/// internal timer tree (`InnerTimer::reset` clears a `HashMap` of sub-timers, dropping the
+/// nested maps that the next `start` re-creates). Everything else is allocation-free, the QPs
+/// answered from a guessed active set included, so the count must equal the number of QPs
+/// that went to Clarabel (`SolveResult::backend_qps`).
+#[test]
+fn repeated_solves_allocation_count() {
+    let mut s = OcpSolver::<_, ClarabelQp>::with_backend(
+        Di(Kind::Ours),
+        SqpSettings::default(),
+        &Default::default(),
+    )
+    .unwrap();
+    let (qps, guessed, backend, count, _) = crowd_solves(&mut s, |_| [0; 2]);
     assert_eq!(
         count, backend,
         "{count} allocations over {qps} QPs, {guessed} guessed, {backend} to Clarabel"
     );
 }
 
-/// An infeasible hard CBF (a human right ahead of a robot moving at 1 m/s), solved cold each
-/// time: the first start and the four restarts of the multistart end `Infeasible`, and the
-/// verdict's iterate is restored, all without allocating (Clarabel's one allocation per QP
-/// aside, counted by `SolveResult::backend_qps`).
+/// The same solves with the default, structured backend: only the QPs it hands to Clarabel
+/// allocate (once each).
 #[test]
-fn multistart_allocation_count() {
-    let mut s = human_ahead(Kind::Dcbf, SqpSettings::default());
-    let run = |s: &mut OcpSolver<Di>| {
+fn repeated_solves_allocation_count_structured() {
+    let mut s = OcpSolver::new(Di(Kind::Ours), SqpSettings::default()).unwrap();
+    let (qps, guessed, backend, count, [fallback, riccati]) = crowd_solves(&mut s, structured);
+    assert!(
+        riccati > 0,
+        "no QP was answered by the Riccati interior point"
+    );
+    assert_eq!(
+        count, fallback,
+        "{count} allocations over {qps} QPs, {guessed} guessed, {backend} to the backend, \
+         {fallback} of them to Clarabel"
+    );
+}
+
+/// Three cold solves of an infeasible hard CBF (a human right ahead of a robot moving at
+/// 1 m/s), after two of warm-up: the first start and the four restarts of the multistart end
+/// `Infeasible`, and the verdict's iterate is restored; counted.
+fn infeasible_solves<B: QpBackend>(
+    s: &mut OcpSolver<Di, B>,
+    marker: fn(&OcpSolver<Di, B>) -> [usize; 2],
+) -> Counts {
+    let run = |s: &mut OcpSolver<Di, B>| {
         s.reset_warm_start();
         let r = s.solve();
         assert_eq!(r.status, crate::SolveStatus::Infeasible, "{r:?}");
@@ -154,21 +204,45 @@ fn multistart_allocation_count() {
         (qps, r.guessed_qps, r.backend_qps)
     };
     for _ in 0..2 {
-        run(&mut s);
+        run(s);
     }
+    let mark = marker(s);
     let (mut qps, mut guessed, mut backend) = (0, 0, 0);
     let (_, count) = counted(|| {
         for _ in 0..3 {
-            let (q, g, b) = run(&mut s);
+            let (q, g, b) = run(s);
             qps += q;
             guessed += g;
             backend += b;
         }
     });
     println!("allocations over 3 infeasible solves ({qps} QPs, {guessed} guessed): {count}");
+    (qps, guessed, backend, count, delta(mark, marker(s)))
+}
+
+/// The infeasible solves with Clarabel alone allocate nothing but Clarabel's one allocation per
+/// QP (`SolveResult::backend_qps`).
+#[test]
+fn multistart_allocation_count() {
+    let mut s =
+        human_ahead_with::<ClarabelQp>(Kind::Dcbf, SqpSettings::default(), &Default::default());
+    let (qps, guessed, backend, count, _) = infeasible_solves(&mut s, |_| [0; 2]);
     assert_eq!(
         count, backend,
         "{count} allocations over {qps} QPs, {guessed} guessed, {backend} to Clarabel"
+    );
+}
+
+/// The infeasible solves with the default, structured backend allocate once per QP it hands to
+/// Clarabel (the elastic QPs among them).
+#[test]
+fn multistart_allocation_count_structured() {
+    let mut s = human_ahead(Kind::Dcbf, SqpSettings::default());
+    let (qps, guessed, backend, count, [fallback, _]) = infeasible_solves(&mut s, structured);
+    assert_eq!(
+        count, fallback,
+        "{count} allocations over {qps} QPs, {guessed} guessed, {backend} to the backend, \
+         {fallback} of them to Clarabel"
     );
 }
 

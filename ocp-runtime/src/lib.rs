@@ -6,8 +6,9 @@
 //!   and a block partition.
 //! - Multiple shooting of an [`OcpModel`] into an [`Nlp`] ([`OcpNlp`]), in the canonical
 //!   ordering of `docs/controllers.md`.
-//! - QP subproblems behind [`QpBackend`], solved by Clarabel ([`ClarabelQp`]) or, for the
-//!   stage structure of multiple shooting, by a Riccati interior point ([`StructuredQp`]).
+//! - QP subproblems behind [`QpBackend`]: for the stage structure of multiple shooting a
+//!   Riccati interior point ([`StructuredQp`], [`OcpSolver`]'s default), which hands what it
+//!   does not finish to Clarabel; Clarabel alone ([`ClarabelQp`]) for any other QP.
 //! - The SQP method ([`SqpSolver`]), usable with any [`Nlp`], its [`SqpSettings`] and the
 //!   outcome of a solve ([`SolveResult`], [`SolveStatus`]).
 //! - The user-facing [`OcpSolver`].

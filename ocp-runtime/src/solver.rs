@@ -18,7 +18,6 @@
 //! `L = f - lambda' c - mu_l' (z - l) - mu_u' (u - z)`, inequality and bound multipliers are
 //! non-negative.
 
-use crate::clarabel_qp::{ClarabelQp, ClarabelSettings};
 use crate::diagnostics::{Constraint, ConstraintSide, SoftPenalty, Violation};
 use crate::model::{ModelLayout, OcpModel};
 use crate::nlp::Nlp;
@@ -26,6 +25,7 @@ use crate::qp::QpBackend;
 use crate::settings::{SettingsError, SqpSettings};
 use crate::sqp::{inf_violation, Iterate, ShapeError, SqpSolver};
 use crate::status::{InputError, SolveResult};
+use crate::structured::{StructuredQp, StructuredSettings};
 use crate::transcription::{ModelError, OcpNlp};
 use std::time::Duration;
 use thiserror::Error;
@@ -42,8 +42,10 @@ pub enum SetupError {
 }
 
 /// SQP solver of one [`OcpModel`], with warm starting across calls; its QPs go to the
-/// backend `B` (Clarabel unless [`with_backend`](Self::with_backend) chooses another).
-pub struct OcpSolver<M: OcpModel, B: QpBackend = ClarabelQp> {
+/// backend `B`: the Riccati interior point over the stages with Clarabel behind it
+/// ([`StructuredQp`]) unless [`with_backend`](Self::with_backend) chooses another (Clarabel
+/// alone: `OcpSolver::<_, ClarabelQp>::with_backend`).
+pub struct OcpSolver<M: OcpModel, B: QpBackend = StructuredQp> {
     sqp: SqpSolver<OcpNlp<M>, B>,
     tmp: Vec<f64>,
     mu_lower: Vec<f64>,
@@ -54,10 +56,10 @@ pub struct OcpSolver<M: OcpModel, B: QpBackend = ClarabelQp> {
 }
 
 impl<M: OcpModel> OcpSolver<M> {
-    /// Transcribes the model and allocates everything, with Clarabel's QPs at its default
-    /// settings ([`ClarabelSettings`]). Parameters start at zero.
+    /// Transcribes the model and allocates everything, with the structured QP backend at its
+    /// default settings ([`StructuredSettings`]). Parameters start at zero.
     pub fn new(model: M, settings: SqpSettings) -> Result<Self, SetupError> {
-        Self::with_backend(model, settings, &ClarabelSettings::default())
+        Self::with_backend(model, settings, &StructuredSettings::default())
     }
 }
 

@@ -50,17 +50,18 @@ pub struct FixtureCheck {
 /// The QP backend of a [`FixtureCheck`]'s solves, at its default settings.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SolverBackend {
-    /// [`ClarabelQp`], the runtime's default.
-    #[default]
+    /// [`ClarabelQp`] alone.
     Clarabel,
-    /// [`StructuredQp`], the Riccati interior point with Clarabel behind it.
+    /// [`StructuredQp`], the Riccati interior point with Clarabel behind it, the runtime's
+    /// default.
+    #[default]
     Structured,
 }
 
 impl Default for FixtureCheck {
     /// [`FixtureCheck::settings`]: stationarity tolerance 1e-7, at most 200 iterations per start,
     /// [`Multistart::Failure`]; tolerances `u_tol` 1e-4, `kkt_tol` 1e-6, `eval_tol` 1e-10; no
-    /// known gaps; one thread per core; Clarabel.
+    /// known gaps; one thread per core; the runtime's default QP backend.
     fn default() -> Self {
         FixtureCheck {
             settings: FixtureCheck::settings(),
@@ -69,7 +70,7 @@ impl Default for FixtureCheck {
             eval_tol: 1e-10,
             known_gaps: Vec::new(),
             threads: 0,
-            backend: SolverBackend::Clarabel,
+            backend: SolverBackend::default(),
         }
     }
 }

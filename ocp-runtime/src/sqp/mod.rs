@@ -226,6 +226,12 @@ impl<P: Nlp, B: QpBackend> SqpSolver<P, B> {
         })
     }
 
+    /// The three QP backends: normal, elastic and tight QPs.
+    #[cfg(test)]
+    pub(crate) fn backends(&self) -> [&B; 3] {
+        [&self.qp, &self.qp_el, &self.qp_tight]
+    }
+
     /// The NLP.
     pub fn nlp(&self) -> &P {
         &self.nlp

@@ -3,8 +3,8 @@
 #![allow(dead_code)]
 
 use ocp_runtime::{
-    Bound, FnInfo, ModelLayout, OcpModel, OcpSolver, Pattern, Safety, SafetyKind, Scalar,
-    SlackNorm, SqpSettings, StageArgs, StageFn,
+    Bound, FnInfo, ModelLayout, OcpModel, OcpSolver, Pattern, QpBackend, Safety, SafetyKind,
+    Scalar, SlackNorm, SqpSettings, StageArgs, StageFn,
 };
 
 pub const N: usize = 10;
@@ -371,7 +371,12 @@ pub fn crowd() -> Vec<Walker> {
 }
 
 /// Predicts every walker over the horizon from time `t` (constant velocity) into the solver.
-pub fn set_crowd<Mo: OcpModel>(s: &mut OcpSolver<Mo>, crowd: &[Walker], t: f64, dt: f64) {
+pub fn set_crowd<Mo: OcpModel, B: QpBackend>(
+    s: &mut OcpSolver<Mo, B>,
+    crowd: &[Walker],
+    t: f64,
+    dt: f64,
+) {
     for k in 0..=N {
         for (i, w) in crowd.iter().enumerate() {
             let tk = t + k as f64 * dt;
@@ -384,7 +389,16 @@ pub fn set_crowd<Mo: OcpModel>(s: &mut OcpSolver<Mo>, crowd: &[Walker], t: f64, 
 /// A robot at 1 m/s with one human 0.9 m right ahead (the hard D-CBF cannot hold) and the
 /// other obstacles far off, in a solver of model `kind` with `settings`.
 pub fn human_ahead(kind: Kind, settings: SqpSettings) -> OcpSolver<Di> {
-    let mut s = OcpSolver::new(Di(kind), settings).unwrap();
+    human_ahead_with(kind, settings, &Default::default())
+}
+
+/// [`human_ahead`] with the QP backend `B` at the settings `backend`.
+pub fn human_ahead_with<B: QpBackend>(
+    kind: Kind,
+    settings: SqpSettings,
+    backend: &B::Settings,
+) -> OcpSolver<Di, B> {
+    let mut s = OcpSolver::with_backend(Di(kind), settings, backend).unwrap();
     s.set_initial_state(&[0.0, 0.0, 1.0, 0.0]).unwrap();
     s.set_params(&Di(kind).params([6.0, 0.0], 0.1)).unwrap();
     for k in 0..=N {

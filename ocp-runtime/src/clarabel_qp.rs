@@ -2,7 +2,10 @@
 //!
 //! The solver is created at the first solve, from that solve's data (so that Clarabel's
 //! equilibration is computed from representative values), and from then on only updated in
-//! place with `update_P/q/A/b`, which keeps the symbolic factorisation. Presolve is off (it
+//! place with `update_P/q/A/b`, which keeps the symbolic factorisation and the equilibration.
+//! A solve that fails with an equilibration computed from another QP is set up again from its
+//! own data and solved once more, and the new solver is kept: one odd QP at set-up would
+//! otherwise spoil every later solve. Presolve is off (it
 //! would forbid updates) and Clarabel's own output is silenced. Under a time budget
 //! ([`SqpSettings::max_time`](crate::SqpSettings::max_time)) a termination callback stops an
 //! interior-point solve at the deadline the SQP sets.
@@ -161,6 +164,58 @@ impl ClarabelQp {
     }
 }
 
+impl ClarabelQp {
+    /// Writes a solve's data into the set-up solver; false if they do not fit it.
+    fn update(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> bool {
+        let Some(s) = self.solver.as_mut() else {
+            return false;
+        };
+        let [bp, bq, ba, bb] = &mut self.buf;
+        if bp.len() != p.len() || bq.len() != q.len() || ba.len() != a.len() || bb.len() != b.len()
+        {
+            return false;
+        }
+        bp.copy_from_slice(p);
+        bq.copy_from_slice(q);
+        ba.copy_from_slice(a);
+        bb.copy_from_slice(b);
+        s.update_P(bp).is_ok()
+            && s.update_q(bq).is_ok()
+            && s.update_A(ba).is_ok()
+            && s.update_b(bb).is_ok()
+    }
+
+    /// One interior-point solve of the data in the solver, and its status.
+    fn run(&mut self) -> QpStatus {
+        let Some(s) = self.solver.as_mut() else {
+            return QpStatus::Failed;
+        };
+        s.solve();
+        let sol = &s.solution;
+        self.iterations = sol.iterations as usize;
+        match sol.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let finite = sol.x.iter().chain(&sol.z).all(|v| v.is_finite());
+                if !finite {
+                    return QpStatus::Failed;
+                }
+                self.x.copy_from_slice(&sol.x);
+                self.y.copy_from_slice(&sol.z);
+                QpStatus::Solved
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                QpStatus::Infeasible
+            }
+            _ => QpStatus::Failed,
+        }
+    }
+
+    /// Whether the deadline of the solves has passed.
+    fn out_of_time(&self) -> bool {
+        self.deadline.as_ref().is_some_and(|d| d.passed())
+    }
+}
+
 impl QpBackend for ClarabelQp {
     type Settings = ClarabelSettings;
 
@@ -191,55 +246,27 @@ impl QpBackend for ClarabelQp {
 
     fn solve(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> QpStatus {
         self.iterations = 0;
-        match self.solver.as_mut() {
-            Some(s) => {
-                let [bp, bq, ba, bb] = &mut self.buf;
-                if bp.len() != p.len()
-                    || bq.len() != q.len()
-                    || ba.len() != a.len()
-                    || bb.len() != b.len()
-                {
-                    return QpStatus::Failed;
-                }
-                bp.copy_from_slice(p);
-                bq.copy_from_slice(q);
-                ba.copy_from_slice(a);
-                bb.copy_from_slice(b);
-                let ok = s.update_P(bp).is_ok()
-                    && s.update_q(bq).is_ok()
-                    && s.update_A(ba).is_ok()
-                    && s.update_b(bb).is_ok();
-                if !ok {
-                    return QpStatus::Failed;
-                }
-            }
-            None => {
-                if !self.setup(p, q, a, b) {
-                    return QpStatus::Failed;
-                }
-            }
-        }
-        let Some(s) = self.solver.as_mut() else {
-            return QpStatus::Failed;
+        let set_up_here = self.solver.is_none();
+        let ready = if set_up_here {
+            self.setup(p, q, a, b)
+        } else {
+            self.update(p, q, a, b)
         };
-        s.solve();
-        let sol = &s.solution;
-        self.iterations = sol.iterations as usize;
-        match sol.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                let finite = sol.x.iter().chain(&sol.z).all(|v| v.is_finite());
-                if !finite {
-                    return QpStatus::Failed;
-                }
-                self.x.copy_from_slice(&sol.x);
-                self.y.copy_from_slice(&sol.z);
-                QpStatus::Solved
-            }
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                QpStatus::Infeasible
-            }
-            _ => QpStatus::Failed,
+        if !ready {
+            return QpStatus::Failed;
         }
+        let status = self.run();
+        // The equilibration is that of the QP the solver was set up with: when that was
+        // another QP, a failure may be the scaling's, so set up again from this one, once.
+        if status == QpStatus::Failed && !set_up_here && !self.out_of_time() {
+            let spent = self.iterations;
+            if self.setup(p, q, a, b) {
+                let status = self.run();
+                self.iterations += spent;
+                return status;
+            }
+        }
+        status
     }
 
     fn primal(&self) -> &[f64] {

@@ -162,9 +162,7 @@ impl ClarabelQp {
             Err(_) => false,
         }
     }
-}
 
-impl ClarabelQp {
     /// Writes a solve's data into the set-up solver; false if they do not fit it.
     fn update(&mut self, p: &[f64], q: &[f64], a: &[f64], b: &[f64]) -> bool {
         let Some(s) = self.solver.as_mut() else {

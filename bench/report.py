@@ -80,23 +80,33 @@ def times(sel):
     }
 
 
+def quantiles(sel, *replays):
+    """Median and p99 (`s[k][50]`, `s[k][99]`) of every time of `times(sel)` and of the further
+    replays `replays` of ours.json (each instance's median)."""
+    t = dict(times(sel), **{k: [r[k]["t_median"] for r in sel] for k in replays})
+    return {k: {q: pct(v, q) for q in (50, 99)} for k, v in t.items()}
+
+
+def med_p99(s, keys):
+    """The cells "median | p99" in ms of the solvers `keys` of `quantiles`."""
+    return " | ".join(f"{ms(s[k][50])} | {ms(s[k][99])}" for k in keys)
+
+
 def timing_table(groups):
     out = ["| robot | controller | inst. | solved SQP / RTI / IPOPT w / c "
            "| SQP med | SQP p99 | RTI med | RTI p99 | IPOPT warm med | p99 | IPOPT cold med "
            "| p99 | warm/SQP med | warm/SQP p99 | cold/SQP med | warm/RTI med |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for robot, ctrl, sel in groups:
-        t = times(sel)
-        s = {k: {q: pct(v, q) for q in (50, 99)} for k, v in t.items()}
+        s = quantiles(sel)
         solved = "{} / {} / {} / {}".format(
             sum(r["sqp"]["success"] for r in sel), sum(r["rti"]["success"] for r in sel),
             sum(r["ipopt"]["warm"]["success"] for r in sel),
             sum(r["ipopt"]["cold"]["success"] for r in sel))
         out.append(
             f"| {robot} | {ctrl} | {len(sel)} | {solved} "
-            f"| {ms(s['sqp'][50])} | {ms(s['sqp'][99])} | {ms(s['rti'][50])} | {ms(s['rti'][99])} "
-            f"| {ms(s['warm'][50])} | {ms(s['warm'][99])} | {ms(s['cold'][50])} "
-            f"| {ms(s['cold'][99])} | {ratio(s['warm'][50], s['sqp'][50])} "
+            f"| {med_p99(s, ('sqp', 'rti', 'warm', 'cold'))} "
+            f"| {ratio(s['warm'][50], s['sqp'][50])} "
             f"| {ratio(s['warm'][99], s['sqp'][99])} | {ratio(s['cold'][50], s['sqp'][50])} "
             f"| {ratio(s['warm'][50], s['rti'][50])} |")
     return out
@@ -115,13 +125,11 @@ def clarabel_table(groups):
            "| IPOPT warm/Clarabel med | IPOPT warm/Clarabel p99 |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for robot, ctrl, sel in groups:
-        t = dict(times(sel), clarabel=[r["clarabel"]["t_median"] for r in sel])
-        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "clarabel", "warm")}
+        s = quantiles(sel, "clarabel")
         solved = "{} / {}".format(sum(r["sqp"]["success"] for r in sel),
                                   sum(r["clarabel"]["success"] for r in sel))
         out.append(
-            f"| {robot} | {ctrl} | {len(sel)} | {solved} | {ms(s['sqp'][50])} "
-            f"| {ms(s['sqp'][99])} | {ms(s['clarabel'][50])} | {ms(s['clarabel'][99])} "
+            f"| {robot} | {ctrl} | {len(sel)} | {solved} | {med_p99(s, ('sqp', 'clarabel'))} "
             f"| {ratio(s['clarabel'][50], s['sqp'][50])} "
             f"| {ratio(s['clarabel'][99], s['sqp'][99])} "
             f"| {ratio(s['warm'][50], s['clarabel'][50])} "
@@ -162,16 +170,14 @@ def peers_table(groups):
            "| OpEn/SQP med | OpEn/SQP p99 |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for robot, ctrl, sel in groups:
-        t = dict(times(sel), open=[r["open"]["t_median"] for r in sel])
-        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "rti", "open", "warm")}
+        s = quantiles(sel, "open")
         solved = "{} / {} / {} / {}".format(
             sum(r["sqp"]["success"] for r in sel), sum(r["rti"]["success"] for r in sel),
             sum(r["open"]["success"] for r in sel),
             sum(r["ipopt"]["warm"]["success"] for r in sel))
-        cells = " | ".join(f"{ms(s[k][50])} | {ms(s[k][99])}"
-                           for k in ("sqp", "rti", "open", "warm"))
         out.append(
-            f"| {robot} | {ctrl} | {len(sel)} | {solved} | {cells} "
+            f"| {robot} | {ctrl} | {len(sel)} | {solved} "
+            f"| {med_p99(s, ('sqp', 'rti', 'open', 'warm'))} "
             f"| {ratio(s['open'][50], s['sqp'][50])} | {ratio(s['open'][99], s['sqp'][99])} |")
     return out
 
@@ -258,12 +264,10 @@ def verdict_table(rows):
     for status in sorted({r["sqp"]["status"] for r in rows}):
         sel = [r for r in rows if r["sqp"]["status"] == status]
         it = [r["sqp"]["sqp_iterations"] for r in sel]
-        t = times(sel)
-        s = {k: {q: pct(t[k], q) for q in (50, 99)} for k in ("sqp", "warm")}
+        s = quantiles(sel)
         out.append(
             f"| {status} | {len(sel)} | {pct(it, 50):.0f} | {pct(it, 99):.0f} "
-            f"| {ms(s['sqp'][50])} | {ms(s['sqp'][99])} | {ms(s['warm'][50])} "
-            f"| {ms(s['warm'][99])} | {ratio(s['warm'][50], s['sqp'][50])} "
+            f"| {med_p99(s, ('sqp', 'warm'))} | {ratio(s['warm'][50], s['sqp'][50])} "
             f"| {ratio(s['warm'][99], s['sqp'][99])} |")
     return out
 

@@ -6,6 +6,8 @@
 //! grown by the registry's prediction spread). No plan meets the hard D-CBF rows from here:
 //! the largest row violation the SQP reaches stays near 0.24.
 
+mod common;
+
 use ocp_runtime::{OcpSolver, SolveStatus};
 use problems::registry;
 use problems::unicycle::UniMpcDcbf;
@@ -106,13 +108,7 @@ const HUMANS: [[[f64; 3]; 5]; 11] = [
 
 fn scene() -> OcpSolver<UniMpcDcbf> {
     let mut s = OcpSolver::new(UniMpcDcbf, registry::settings()).expect("solver");
-    s.set_initial_state(&X_INIT).expect("state");
-    s.set_params(&PARAMS).expect("params");
-    for (k, stage) in HUMANS.iter().enumerate() {
-        for (i, human) in stage.iter().enumerate() {
-            s.set_obstacle(k, i, human).expect("human");
-        }
-    }
+    common::set_recorded_scene(&mut s, &X_INIT, &PARAMS, &HUMANS);
     s.reset_warm_start();
     s
 }

@@ -8,6 +8,8 @@
 //! made every elastic QP of the second solve fail (`NumericalError` after one iteration, where
 //! a fresh solver says `Infeasible`).
 
+mod common;
+
 use ocp_runtime::{OcpSolver, SolveStatus};
 use problems::double_integrator::DiMpcDc;
 use problems::registry;
@@ -430,18 +432,8 @@ const COLD_HUMANS: [[[f64; 3]; 5]; 11] = [
     ],
 ];
 
-fn set_scene(s: &mut OcpSolver<DiMpcDc>, x_init: &[f64; 4], humans: &[[[f64; 3]; 5]; 11]) {
-    s.set_initial_state(x_init).expect("state");
-    s.set_params(&PARAMS).expect("params");
-    for (k, stage) in humans.iter().enumerate() {
-        for (i, human) in stage.iter().enumerate() {
-            s.set_obstacle(k, i, human).expect("human");
-        }
-    }
-}
-
 fn warm_solve(s: &mut OcpSolver<DiMpcDc>) -> SolveStatus {
-    set_scene(s, &WARM_X_INIT, &WARM_HUMANS);
+    common::set_recorded_scene(s, &WARM_X_INIT, &PARAMS, &WARM_HUMANS);
     s.set_warm_start(&WARM_Z, Some(&WARM_LAMBDA))
         .expect("warm start");
     let lower: Vec<f64> = WARM_BOUND_MULTIPLIERS
@@ -455,7 +447,7 @@ fn warm_solve(s: &mut OcpSolver<DiMpcDc>) -> SolveStatus {
 }
 
 fn cold_solve(s: &mut OcpSolver<DiMpcDc>) -> (SolveStatus, usize) {
-    set_scene(s, &COLD_X_INIT, &COLD_HUMANS);
+    common::set_recorded_scene(s, &COLD_X_INIT, &PARAMS, &COLD_HUMANS);
     s.reset_warm_start();
     let r = s.solve();
     (r.status, r.sqp_iterations)

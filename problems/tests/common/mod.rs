@@ -1,5 +1,5 @@
-//! Scenes shared by the controller tests: humans and a solver loaded as `MpcController` loads
-//! it.
+//! Scenes shared by the controller tests: humans, a solver loaded as `MpcController` loads it,
+//! and scenes recorded by the closed-loop benchmark.
 // Each test crate that includes this module uses part of it.
 #![allow(dead_code)]
 
@@ -60,4 +60,21 @@ pub fn loaded_solver<M: OcpModel>(
         }
     }
     s
+}
+
+/// Loads a scene recorded by the closed-loop benchmark into `s`: the initial state `x0`, the
+/// parameters `params` and obstacle `i` of stage `k` at `humans[k][i]` (`[x, y, radius]`).
+pub fn set_recorded_scene<M: OcpModel>(
+    s: &mut OcpSolver<M>,
+    x0: &[f64],
+    params: &[f64],
+    humans: &[[[f64; 3]; 5]],
+) {
+    s.set_initial_state(x0).expect("state");
+    s.set_params(params).expect("params");
+    for (k, stage) in humans.iter().enumerate() {
+        for (i, human) in stage.iter().enumerate() {
+            s.set_obstacle(k, i, human).expect("human");
+        }
+    }
 }

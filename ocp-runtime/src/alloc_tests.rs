@@ -2,8 +2,7 @@
 //! tests, because the convexification and the QP assembly are internal.
 
 use crate::convexify::Convexifier;
-use crate::qp::QpAssembly;
-use crate::qp::QpBackend;
+use crate::qp::{QpAssembly, QpBackend};
 use crate::test_common as common;
 use crate::{ClarabelQp, Nlp, OcpNlp, OcpSolver, SqpSettings, StructuredCounts};
 use common::{crowd, human_ahead, human_ahead_with, set_crowd, step, Di, Kind};

@@ -4,9 +4,9 @@
 //! Two solves of the double integrator's MPC-DC in CrowdNav test case 1 (steps 29 and
 //! 30, recorded by `bench/compare.sh --cases 2`): a warm solve that ends in an
 //! infeasibility verdict, then, after the brake, a cold one. The elastic QPs of the first are
-//! the first the solver's Clarabel sees; its equilibration, computed from one of them and kept,
-//! made every elastic QP of the second solve fail (`NumericalError` after one iteration, where
-//! a fresh solver says `Infeasible`).
+//! the first the solver's Clarabel sees; its equilibration, computed from one of them, makes
+//! every elastic QP of the second solve fail if it is kept (`NumericalError` after one
+//! iteration, where a fresh solver says `Infeasible`).
 
 mod common;
 

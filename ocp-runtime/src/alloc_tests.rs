@@ -245,28 +245,36 @@ fn multistart_allocation_count_structured() {
     );
 }
 
-/// Once created, the structured QP backend's interior point allocates nothing per solve.
+/// Once created, the structured QP backend's interior point allocates nothing per solve, on
+/// the normal QPs and on the elastic QPs (soft rows and elastic pairs).
 #[test]
 fn structured_qp_solves_do_not_allocate() {
     use crate::qp::{QpBackend, QpStatus};
-    use crate::structured::tests::{qps, request};
-    use crate::StructuredQp;
-    let (s, data) = qps(Kind::Ours, 3.0, 0.05, 5);
-    let mut qp = StructuredQp::create(s, request(), &Default::default());
-    let (solved, allocations) = counted(|| {
-        let mut solved = 0;
-        for d in &data {
-            if qp.solve(&d.p, &d.q, &d.a, &d.b) == QpStatus::Solved {
-                solved += 1;
+    use crate::structured::tests::{elastic_qps, qps, request};
+    use crate::{StructuredQp, StructuredSettings};
+    let settings = StructuredSettings {
+        elastic: true,
+        ..Default::default()
+    };
+    let normal = qps(Kind::Ours, 3.0, 0.05, 5);
+    let elastic = elastic_qps(Kind::Ours, 0.9, 0.05, 5, 10.0);
+    for (s, data) in [normal, elastic] {
+        let mut qp = StructuredQp::create(s, request(), &settings);
+        let (solved, allocations) = counted(|| {
+            let mut solved = 0;
+            for d in &data {
+                if qp.solve(&d.p, &d.q, &d.a, &d.b) == QpStatus::Solved {
+                    solved += 1;
+                }
             }
-        }
-        solved
-    });
-    assert_eq!(qp.counts().fallback, 0, "a solve went to Clarabel");
-    assert!(
-        solved >= data.len() / 2,
-        "{solved} of {} solved",
-        data.len()
-    );
-    assert_eq!(allocations, 0);
+            solved
+        });
+        assert_eq!(qp.counts().fallback, 0, "a solve went to Clarabel");
+        assert!(
+            solved >= data.len() / 2,
+            "{solved} of {} solved",
+            data.len()
+        );
+        assert_eq!(allocations, 0);
+    }
 }

@@ -6,9 +6,12 @@
 //! and every step solves the Newton system on its null space by the Riccati recursion. The
 //! multipliers of the dynamics are recovered from stationarity on the state columns, stage by
 //! stage backwards; the dual residual left on the other columns is the one the convergence
-//! test reads.
+//! test reads. The elastic variables of [`SoftRow`]s are eliminated row by row in each Newton
+//! system: their row enters the stage with the series weight of its own and its bound row's.
+//! An [`ElasticPair`] is one column `d` of its stage: the pair's own terms (costs, bound rows)
+//! minimised for a given step of `d` leave a diagonal weight and a linear term on `d`.
 
-use super::plan::{Entry, Plan};
+use super::plan::{ElasticPair, Entry, Plan, SoftRow};
 use super::riccati::{self, Stage};
 use std::time::Instant;
 
@@ -80,6 +83,60 @@ impl Rows {
     }
 }
 
+/// The values of one [`SoftRow`]'s variable `t` during a solve: its entries in its row and
+/// its bound row, its cost, value and step, its dual residual and its Newton pivot.
+#[derive(Clone, Copy, Debug, Default)]
+struct Soft {
+    a_row: f64,
+    a_bound: f64,
+    cost: f64,
+    t: f64,
+    dt: f64,
+    rd: f64,
+    pivot: f64,
+}
+
+impl Soft {
+    /// The dual residual of `t` at the row multipliers `z`.
+    fn residual(&self, sr: &SoftRow, z: &[f64]) -> f64 {
+        self.cost + self.a_row * z[sr.row] + self.a_bound * z[sr.bound]
+    }
+}
+
+/// The values of one [`ElasticPair`] during a solve, `p` then `n`: the coefficients of each in
+/// its column `d = p + c_n n`, their entries in their bound rows, costs, values and steps, the
+/// dual residuals of their own terms (cost and bound row), their bound rows' Newton weights
+/// `D_i`, the weight `G = 1 / sum c_i^2 / D_i` their elimination leaves on `d`, the ratios
+/// `G / D_i` and the linear term on `d`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Pair {
+    coef: [f64; 2],
+    a_bound: [f64; 2],
+    cost: [f64; 2],
+    x: [f64; 2],
+    dx: [f64; 2],
+    rd: [f64; 2],
+    weight: [f64; 2],
+    g: f64,
+    ratio: [f64; 2],
+    term: f64,
+}
+
+impl Pair {
+    /// The Newton right-hand sides of `p` and `n`'s own terms, for the row term `v`.
+    fn own_terms(&self, ep: &ElasticPair, v: &[f64]) -> [f64; 2] {
+        [0, 1].map(|i| self.rd[i] + self.a_bound[i] * v[ep.bound[i]])
+    }
+
+    /// The larger dual residual of `p` and `n`, from those of their own terms and the reduced
+    /// residual `rho` of their column.
+    fn residual(&self, own: [f64; 2], rho: f64) -> f64 {
+        (own[0] + self.coef[0] * rho)
+            .abs()
+            .max((own[1] + self.coef[1] * rho).abs())
+    }
+}
+
 /// The interior point with every buffer of its structure.
 #[derive(Clone, Debug)]
 pub(super) struct Ipm {
@@ -102,6 +159,13 @@ pub(super) struct Ipm {
     ri: Vec<f64>,
     cw: Vec<f64>,
     v: Vec<f64>,
+    /// The rows' Newton weights and right-hand side terms, with the soft rows' eliminations.
+    weight: Vec<f64>,
+    v_eff: Vec<f64>,
+    soft: Vec<Soft>,
+    /// The elastic pairs' values, and the reduced dual residual of each pair's column.
+    pairs: Vec<Pair>,
+    rho: Vec<f64>,
     /// Conic dual of the zero-cone rows (output), `x_0`, and scratch over a stage.
     lam: Vec<f64>,
     x0: Vec<f64>,
@@ -140,6 +204,11 @@ impl Ipm {
             ri: vec![0.0; nr],
             cw: vec![0.0; nr],
             v: vec![0.0; nr],
+            weight: vec![0.0; nr],
+            v_eff: vec![0.0; nr],
+            soft: vec![Soft::default(); plan.soft.len()],
+            pairs: vec![Pair::default(); plan.pairs.len()],
+            rho: vec![0.0; plan.pairs.len()],
             lam: vec![0.0; plan.n_zero],
             x0: vec![0.0; nx],
             tmp: vec![0.0; nw_max],
@@ -219,6 +288,21 @@ impl Ipm {
         for (x, &bi) in self.x0.iter_mut().zip(b) {
             *x = -bi;
         }
+        for (v, sr) in self.soft.iter_mut().zip(&self.plan.soft) {
+            v.a_row = a[sr.at_row];
+            v.a_bound = a[sr.at_bound];
+            v.cost = q[sr.var];
+        }
+        for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
+            let (a_p, a_n) = (a[ep.at_row[0]], a[ep.at_row[1]]);
+            if a_p == 0.0 {
+                return false;
+            }
+            v.coef = [1.0, a_n / a_p];
+            v.a_bound = ep.at_bound.map(|pos| a[pos]);
+            v.cost = [q[ep.p], q[ep.n]];
+            self.st[ep.stage].g[ep.col] = 0.0;
+        }
         for (r, row) in self.plan.rows.iter().enumerate() {
             let st = &self.st[row.stage];
             let tmp = &mut self.tmp[..st.nw];
@@ -250,6 +334,12 @@ impl Ipm {
         if self.plan.fixed_x0 {
             self.w[0][..self.plan.nx].copy_from_slice(&self.x0);
         }
+        for v in &mut self.soft {
+            v.t = 0.0;
+        }
+        for v in &mut self.pairs {
+            v.x = [0.0; 2];
+        }
         for k in 0..self.st.len() {
             let (nx, nw) = (self.st[k].nx, self.st[k].nw);
             self.w[k][nx..].fill(0.0);
@@ -273,11 +363,7 @@ impl Ipm {
         }
         self.v.fill(0.0);
         self.newton();
-        for (w, st) in self.w.iter_mut().zip(&self.st) {
-            for (wi, di) in w.iter_mut().zip(&st.dw) {
-                *wi += di;
-            }
-        }
+        self.advance(1.0);
         self.row_products();
         for r in 0..self.h.len() {
             self.s[r] = self.h[r] - self.cw[r];
@@ -296,10 +382,36 @@ impl Ipm {
         true
     }
 
-    /// `C w` per row.
+    /// The primal step of length `alpha`: the stages' `w` and the soft rows' `t`.
+    fn advance(&mut self, alpha: f64) {
+        for (w, st) in self.w.iter_mut().zip(&self.st) {
+            for (wi, di) in w.iter_mut().zip(&st.dw) {
+                *wi += alpha * di;
+            }
+        }
+        for v in &mut self.soft {
+            v.t += alpha * v.dt;
+        }
+        for v in &mut self.pairs {
+            for (x, dx) in v.x.iter_mut().zip(v.dx) {
+                *x += alpha * dx;
+            }
+        }
+    }
+
+    /// `C w` per row, the soft rows' `t` included.
     fn row_products(&mut self) {
         for (r, row) in self.plan.rows.iter().enumerate() {
             self.cw[r] = self.c.dot(r, &self.w[row.stage]);
+        }
+        for (v, sr) in self.soft.iter().zip(&self.plan.soft) {
+            self.cw[sr.row] += v.a_row * v.t;
+            self.cw[sr.bound] += v.a_bound * v.t;
+        }
+        for (v, ep) in self.pairs.iter().zip(&self.plan.pairs) {
+            for i in 0..2 {
+                self.cw[ep.bound[i]] += v.a_bound[i] * v.x[i];
+            }
         }
     }
 
@@ -320,7 +432,16 @@ impl Ipm {
         for g in self.st.iter().flat_map(|st| &st.g) {
             scale[1] = scale[1].max(g.abs());
         }
-        let dres = reduced_residual(&self.plan, &self.st, &self.rd, &mut self.lam);
+        let mut dres =
+            reduced_residual(&self.plan, &self.st, &self.rd, &mut self.lam, &mut self.rho);
+        for v in &self.soft {
+            scale[1] = scale[1].max(v.cost.abs());
+            dres = dres.max(v.rd.abs());
+        }
+        for (v, &rho) in self.pairs.iter().zip(&self.rho) {
+            scale[1] = scale[1].max(v.cost[0].abs()).max(v.cost[1].abs());
+            dres = dres.max(v.residual(v.rd, rho));
+        }
         let gap: f64 = self.s.iter().zip(&self.z).map(|(s, z)| s * z).sum();
         scale[2] = pobj.abs();
         (pres, dres, gap, scale)
@@ -339,6 +460,16 @@ impl Ipm {
         }
         for (r, row) in self.plan.rows.iter().enumerate() {
             self.c.add_to(r, self.z[r], &mut self.rd[row.stage]);
+        }
+        for (v, sr) in self.soft.iter_mut().zip(&self.plan.soft) {
+            pobj += v.cost * v.t;
+            v.rd = v.residual(sr, &self.z);
+        }
+        for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
+            for i in 0..2 {
+                pobj += v.cost[i] * v.x[i];
+                v.rd[i] = v.cost[i] + v.a_bound[i] * self.z[ep.bound[i]];
+            }
         }
         pobj
     }
@@ -361,9 +492,23 @@ impl Ipm {
             margin += y * (self.cw[r] - self.h[r]);
             self.c.add_to(r, y, &mut self.rd_inf[row.stage]);
         }
-        margin > 0.0
-            && reduced_residual(&self.plan, &self.st, &self.rd_inf, &mut self.lam_inf)
-                <= INFEASIBILITY_TOL * margin
+        let soft = self.soft.iter().zip(&self.plan.soft).map(|(v, sr)| {
+            let y = |r: usize| self.z[r] / zmax;
+            (v.a_row * y(sr.row) + v.a_bound * y(sr.bound)).abs()
+        });
+        let residual = reduced_residual(
+            &self.plan,
+            &self.st,
+            &self.rd_inf,
+            &mut self.lam_inf,
+            &mut self.rho,
+        );
+        let pairs = self.pairs.iter().zip(&self.plan.pairs).zip(&self.rho);
+        let pairs = pairs.map(|((v, ep), &rho)| {
+            let own = [0, 1].map(|i| v.a_bound[i] * self.z[ep.bound[i]] / zmax);
+            v.residual(own, rho)
+        });
+        margin > 0.0 && soft.chain(pairs).fold(residual, f64::max) <= INFEASIBILITY_TOL * margin
     }
 
     /// One predictor-corrector step; false if the Newton system could not be factored.
@@ -395,11 +540,7 @@ impl Ipm {
         }
         self.newton();
         let (ap, ad) = self.max_steps(STEP_FRACTION);
-        for (w, st) in self.w.iter_mut().zip(&self.st) {
-            for (wi, di) in w.iter_mut().zip(&st.dw) {
-                *wi += ap * di;
-            }
-        }
+        self.advance(ap);
         for r in 0..nr {
             self.s[r] += ap * self.ds[r];
             self.z[r] += ad * self.dz[r];
@@ -412,27 +553,94 @@ impl Ipm {
         for st in &mut self.st {
             st.m.copy_from_slice(&st.h);
         }
+        for (w, (z, s)) in self.weight.iter_mut().zip(self.z.iter().zip(&self.s)) {
+            *w = z / s;
+        }
+        // A soft row's `t` eliminated: its row's weight in series with its bound row's.
+        for (v, sr) in self.soft.iter_mut().zip(&self.plan.soft) {
+            let (wr, wb) = (self.weight[sr.row], self.weight[sr.bound]);
+            v.pivot = wr * v.a_row * v.a_row + wb * v.a_bound * v.a_bound;
+            self.weight[sr.row] = wr * wb * v.a_bound * v.a_bound / v.pivot;
+        }
         for (r, row) in self.plan.rows.iter().enumerate() {
             let (cols, vals) = self.c.row(r);
-            riccati::add_rows(&mut self.st[row.stage], cols, vals, self.z[r] / self.s[r]);
+            riccati::add_rows(&mut self.st[row.stage], cols, vals, self.weight[r]);
+        }
+        // An elastic pair's `p, n` eliminated for a given `d`. One of `D_p, D_n` is tiny when
+        // its variable is far from its bound, so `G` and `G / D_i` are formed without it in
+        // a denominator of its own.
+        for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
+            for i in 0..2 {
+                v.weight[i] = self.weight[ep.bound[i]] * v.a_bound[i] * v.a_bound[i];
+            }
+            let [d_p, d_n] = v.weight;
+            let sum = d_n + v.coef[1] * v.coef[1] * d_p;
+            v.g = d_p * d_n / sum;
+            v.ratio = [d_n / sum, d_p / sum];
+            let st = &mut self.st[ep.stage];
+            st.m[ep.col * st.nw + ep.col] += v.g;
         }
         riccati::factor(&mut self.st)
     }
 
-    /// The Newton step for the row term `v` (`dz = v + W C dw`, `ds = -ri - C dw`).
+    /// The Newton step for the row term `v` (`dz = v + W C dw`, `ds = -ri - C dw`), the soft
+    /// rows' `dt` from their rows' `c' dw`.
     fn newton(&mut self) {
         for (st, rd) in self.st.iter_mut().zip(&self.rd) {
             st.q.copy_from_slice(rd);
         }
+        self.v_eff.copy_from_slice(&self.v);
+        for (v, sr) in self.soft.iter().zip(&self.plan.soft) {
+            let wr = self.z[sr.row] / self.s[sr.row];
+            self.v_eff[sr.row] -= wr * v.a_row * Self::soft_term(v, sr, &self.v) / v.pivot;
+        }
         for (r, row) in self.plan.rows.iter().enumerate() {
-            self.c.add_to(r, self.v[r], &mut self.st[row.stage].q);
+            self.c.add_to(r, self.v_eff[r], &mut self.st[row.stage].q);
+        }
+        for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
+            let t = v.own_terms(ep, &self.v);
+            v.term = (0..2).map(|i| v.coef[i] * t[i] * v.ratio[i]).sum();
+            self.st[ep.stage].q[ep.col] += v.term;
         }
         riccati::solve(&mut self.st);
+        // `C dw` per row, in `ds` until the step is formed.
         for (r, row) in self.plan.rows.iter().enumerate() {
-            let cd = self.c.dot(r, &self.st[row.stage].dw);
+            self.ds[r] = self.c.dot(r, &self.st[row.stage].dw);
+        }
+        for (v, sr) in self.soft.iter_mut().zip(&self.plan.soft) {
+            let wr = self.z[sr.row] / self.s[sr.row];
+            v.dt = -(Self::soft_term(v, sr, &self.v) + wr * v.a_row * self.ds[sr.row]) / v.pivot;
+            self.ds[sr.row] += v.a_row * v.dt;
+            self.ds[sr.bound] += v.a_bound * v.dt;
+        }
+        for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
+            // The step of the variable with the larger weight from the pair's multiplier, the
+            // other's from `c_p dp + c_n dn = dd`.
+            let t = v.own_terms(ep, &self.v);
+            let dd = self.st[ep.stage].dw[ep.col];
+            let lambda = v.g * dd + v.term;
+            let (i, j) = if v.weight[0] >= v.weight[1] {
+                (0, 1)
+            } else {
+                (1, 0)
+            };
+            v.dx[i] = (lambda * v.coef[i] - t[i]) / v.weight[i];
+            v.dx[j] = (dd - v.coef[i] * v.dx[i]) / v.coef[j];
+            for i in 0..2 {
+                self.ds[ep.bound[i]] += v.a_bound[i] * v.dx[i];
+            }
+        }
+        for r in 0..self.h.len() {
+            let cd = self.ds[r];
             self.ds[r] = -self.ri[r] - cd;
             self.dz[r] = self.v[r] + self.z[r] / self.s[r] * cd;
         }
+    }
+
+    /// A soft row's `t` right-hand side in the Newton system: its dual residual and the row
+    /// terms of its two rows.
+    fn soft_term(v: &Soft, sr: &SoftRow, rows: &[f64]) -> f64 {
+        v.rd + v.a_row * rows[sr.row] + v.a_bound * rows[sr.bound]
     }
 
     /// The longest steps in `(0, 1]` keeping `s` (primal) and `z` (dual) positive, times
@@ -457,6 +665,13 @@ impl Ipm {
             for (&var, &wi) in sp.vars.iter().zip(w) {
                 x[var] = wi;
             }
+        }
+        for (v, sr) in self.soft.iter().zip(&self.plan.soft) {
+            x[sr.var] = v.t;
+        }
+        for (v, ep) in self.pairs.iter().zip(&self.plan.pairs) {
+            x[ep.p] = v.x[0];
+            x[ep.n] = v.x[1];
         }
         let nz = self.plan.n_zero;
         y[..nz].copy_from_slice(&self.lam);
@@ -483,8 +698,14 @@ fn shift_positive(v: &mut [f64]) {
 
 /// The multipliers `lam` of the zero-cone rows of the stage-wise form from stationarity on
 /// the state columns of `rd`, stage by stage backwards; returns the largest residual left on
-/// the other columns.
-fn reduced_residual(plan: &Plan, st: &[Stage], rd: &[Vec<f64>], lam: &mut [f64]) -> f64 {
+/// the other columns but the elastic pairs', whose residuals go to `rho`.
+fn reduced_residual(
+    plan: &Plan,
+    st: &[Stage],
+    rd: &[Vec<f64>],
+    lam: &mut [f64],
+    rho: &mut [f64],
+) -> f64 {
     let mut dres: f64 = 0.0;
     for k in (0..st.len()).rev() {
         let (nx, nf, nw) = (st[k].nx, st[k].nf, st[k].nw);
@@ -498,7 +719,10 @@ fn reduced_residual(plan: &Plan, st: &[Stage], rd: &[Vec<f64>], lam: &mut [f64])
             match sp.fix_row {
                 // The rows that give x_k: the initial rows or the previous stage's dynamics.
                 Some(f) if c < nx => lam[f + c] = r,
-                _ => dres = dres.max(r.abs()),
+                _ => match sp.pair_of[c] {
+                    Some(i) => rho[i] = r,
+                    None => dres = dres.max(r.abs()),
+                },
             }
         }
     }

@@ -12,6 +12,13 @@
 //! fixed: a stage without a state before stage 0 holds them, with the initial rows as its
 //! dynamics. Otherwise the initial rows fix `x_0`, and entries on `x_0` outside stage 0 are
 //! constants.
+//!
+//! An elastic variable of a non-negative row that meets nothing but that row and its own
+//! bound row (no Hessian entry) gets no column: it is a [`SoftRow`], eliminated with its two
+//! rows, as soft constraints are in HPIPM. The two elastic variables `p, n` of one zero-cone
+//! row, each meeting only that row and its own bound row, share one column: an
+//! [`ElasticPair`], whose column `d = p + (a_n / a_p) n` is all the dynamics (and the rows
+//! moved through them) see.
 
 use crate::nlp::StageLayout;
 use crate::qp::QpStructure;
@@ -37,12 +44,39 @@ pub(super) struct RowPlan {
     pub cols: Vec<usize>,
 }
 
+/// An elastic variable eliminated with the row it relaxes: the variable, that row and its
+/// bound row (indices of [`Plan::rows`]), and the positions in `A` of its entries in each.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct SoftRow {
+    pub var: usize,
+    pub row: usize,
+    pub bound: usize,
+    pub at_row: usize,
+    pub at_bound: usize,
+}
+
+/// The elastic variables `p, n` of one zero-cone row, sharing the column `col` of their stage
+/// `stage`: the positions in `A` of their entries in that row, their bound rows (indices of
+/// [`Plan::rows`]) and the positions of their entries there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct ElasticPair {
+    pub p: usize,
+    pub n: usize,
+    pub stage: usize,
+    pub col: usize,
+    pub at_row: [usize; 2],
+    pub bound: [usize; 2],
+    pub at_bound: [usize; 2],
+}
+
 /// One stage: its variables and where its data sit in the QP's values.
 #[derive(Clone, Debug)]
 pub(super) struct StagePlan {
     /// Global variable of each local column: the state, the input, the other extra
-    /// variables, then the separable ones.
+    /// variables, then the separable ones; for an [`ElasticPair`]'s column, its `p`.
     pub vars: Vec<usize>,
+    /// The [`ElasticPair`] (index of [`Plan::pairs`]) of each local column that is one.
+    pub pair_of: Vec<Option<usize>>,
     /// State dimension (0 for the stage before stage 0).
     pub nx: usize,
     /// Trailing separable extra variables: those without an entry in the dynamics. Their rows
@@ -78,6 +112,9 @@ pub(super) struct Plan {
     pub fixed_x0: bool,
     /// Whether there are variables beyond the layout, each relaxing a row.
     pub relaxes_rows: bool,
+    /// The elastic variables eliminated with their rows, and those sharing a column.
+    pub soft: Vec<SoftRow>,
+    pub pairs: Vec<ElasticPair>,
 }
 
 /// The layout's sizes and where each variable of the layout lies.
@@ -150,12 +187,44 @@ impl Plan {
             horizon: big_n,
             offset: usize::from(!fixed_x0),
         };
-        let by_row = rows_of(s);
+        let mut by_row = rows_of(s);
         let stage_of = variable_stages(s, lay, &l, &relaxed, &by_row, fixed_x0)?;
+        let in_hessian = in_hessian(s);
+        let soft = soft_rows(s, &relaxed, &by_row, &in_hessian);
+        let mut pairs = elastic_pairs(s, &relaxed, &by_row, &in_hessian);
+        // Without a column: the soft rows' variables and every pair's `n`; out of the rows
+        // (whose entries on them are handled apart): those and every pair's `p`.
+        let mut without_column = vec![false; s.n];
+        let mut out_of_rows = vec![false; s.n];
+        for sr in &soft {
+            without_column[sr.var] = true;
+            out_of_rows[sr.var] = true;
+        }
+        for pair in &pairs {
+            without_column[pair.n] = true;
+            out_of_rows[pair.n] = true;
+            out_of_rows[pair.p] = true;
+        }
+        for entries in &mut by_row {
+            entries.retain(|e| !out_of_rows[e.1]);
+        }
         let mut stages = stage_plans(&l);
         let separable = separable_extras(s, first_extra);
-        let at = local_columns(&mut stages, &stage_of, &separable, first_extra);
-        let identity = dynamics(s, &l, &at, &stage_of, &mut stages)?;
+        let at = local_columns(
+            &mut stages,
+            &stage_of,
+            &separable,
+            &without_column,
+            first_extra,
+        );
+        for st in &mut stages {
+            st.pair_of = vec![None; st.vars.len()];
+        }
+        for (i, pair) in pairs.iter_mut().enumerate() {
+            (pair.stage, pair.col) = at[pair.p];
+            stages[pair.stage].pair_of[pair.col] = Some(i);
+        }
+        let identity = dynamics(s, &l, &at, &stage_of, &without_column, &mut stages)?;
         for j in 0..s.n {
             for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
                 let (ki, li) = at[s.p_rowval[pos]];
@@ -178,8 +247,116 @@ impl Plan {
             n_zero: s.n_zero,
             fixed_x0,
             relaxes_rows: covered < s.n,
+            soft,
+            pairs,
         })
     }
+}
+
+/// Whether each variable has an entry in the Hessian.
+fn in_hessian(s: &QpStructure) -> Vec<bool> {
+    let mut used = vec![false; s.n];
+    for j in 0..s.n {
+        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
+            used[j] = true;
+            used[s.p_rowval[pos]] = true;
+        }
+    }
+    used
+}
+
+/// For an elastic variable `j` relaxing row `r`, without a Hessian entry: when its only
+/// entries are in `r` and in a single-entry non-negative row (its bound), the position of its
+/// entry in `r`, that bound row (index among the non-negative rows) and the position there.
+fn bounded_elastic(
+    s: &QpStructure,
+    j: usize,
+    r: usize,
+    by_row: &[Vec<(usize, usize)>],
+    in_hessian: &[bool],
+) -> Option<(usize, usize, usize)> {
+    let span = s.a_colptr[j]..s.a_colptr[j + 1];
+    if in_hessian[j] || span.len() != 2 {
+        return None;
+    }
+    let (mut at_row, mut bound) = (None, None);
+    for pos in span {
+        let row = s.a_rowval[pos];
+        if row == r {
+            at_row = Some(pos);
+        } else if row >= s.n_zero && by_row[row - s.n_zero].len() == 1 {
+            bound = Some((row - s.n_zero, pos));
+        }
+    }
+    let (bound, at_bound) = bound?;
+    Some((at_row?, bound, at_bound))
+}
+
+/// The variables beyond the layout (the last `relaxed.len()`, each relaxing the row given
+/// there) with the row each relaxes.
+fn elastic_vars<'a>(
+    s: &QpStructure,
+    relaxed: &'a [usize],
+) -> impl Iterator<Item = (usize, usize)> + 'a {
+    (s.n - relaxed.len()..s.n).zip(relaxed.iter().copied())
+}
+
+/// The [`SoftRow`]s among the variables beyond the layout, with the entries `by_row` of the
+/// non-negative rows.
+fn soft_rows(
+    s: &QpStructure,
+    relaxed: &[usize],
+    by_row: &[Vec<(usize, usize)>],
+    in_hessian: &[bool],
+) -> Vec<SoftRow> {
+    elastic_vars(s, relaxed)
+        .filter(|&(_, r)| r >= s.n_zero)
+        .filter_map(|(j, r)| {
+            let (at_row, bound, at_bound) = bounded_elastic(s, j, r, by_row, in_hessian)?;
+            Some(SoftRow {
+                var: j,
+                row: r - s.n_zero,
+                bound,
+                at_row,
+                at_bound,
+            })
+        })
+        .collect()
+}
+
+/// The [`ElasticPair`]s among the variables beyond the layout: the zero-cone rows relaxed by
+/// exactly two of them, both bounded elastic variables (stage and column set later).
+fn elastic_pairs(
+    s: &QpStructure,
+    relaxed: &[usize],
+    by_row: &[Vec<(usize, usize)>],
+    in_hessian: &[bool],
+) -> Vec<ElasticPair> {
+    let mut of_row: Vec<Vec<(usize, (usize, usize, usize))>> = vec![Vec::new(); s.n_zero];
+    let mut count = vec![0usize; s.n_zero];
+    for (j, r) in elastic_vars(s, relaxed).filter(|&(_, r)| r < s.n_zero) {
+        count[r] += 1;
+        if let Some(e) = bounded_elastic(s, j, r, by_row, in_hessian) {
+            of_row[r].push((j, e));
+        }
+    }
+    of_row
+        .iter()
+        .zip(&count)
+        .filter(|(vars, &c)| vars.len() == 2 && c == 2)
+        .map(|(vars, _)| {
+            let [(p, ep), (n, en)] = [vars[0], vars[1]];
+            ElasticPair {
+                p,
+                n,
+                stage: 0,
+                col: 0,
+                at_row: [ep.0, en.0],
+                bound: [ep.1, en.1],
+                at_bound: [ep.2, en.2],
+            }
+        })
+        .collect()
 }
 
 /// The internal stage of every variable and whether it is a state: the layout's, then for
@@ -234,6 +411,7 @@ fn stage_plans(l: &Layout) -> Vec<StagePlan> {
             let real = k.checked_sub(l.offset);
             StagePlan {
                 vars: Vec::new(),
+                pair_of: Vec::new(),
                 nx: if real.is_some() { l.nx } else { 0 },
                 separable: 0,
                 fix_row: real.map(|k| l.nx * k),
@@ -249,16 +427,19 @@ fn stage_plans(l: &Layout) -> Vec<StagePlan> {
         .collect()
 }
 
-/// Gives every variable its local column: per stage the state, the input and the other
-/// extra variables, then the separable ones (`separable`, from `first_extra` on); fills each
-/// stage's variables and separable count. Returns `(stage, local)` per variable.
+/// Gives every variable but those `without_column` its local column: per stage the state,
+/// the input and the other extra variables, then the separable ones (`separable`, from
+/// `first_extra` on); fills each stage's variables and separable count. Returns
+/// `(stage, local)` per variable (`local` unused for those without a column).
 fn local_columns(
     stages: &mut [StagePlan],
     stage_of: &[(usize, bool)],
     separable: &[bool],
+    without_column: &[bool],
     first_extra: usize,
 ) -> Vec<(usize, usize)> {
     let class = |j: usize| match stage_of[j] {
+        _ if without_column[j] => 3,
         (_, true) => 0,
         _ if j >= first_extra && separable[j - first_extra] => 2,
         _ => 1,
@@ -276,18 +457,20 @@ fn local_columns(
     at
 }
 
-/// The identity entries of the zero-cone rows and every stage's dynamics entries; `None` if
-/// a zero-cone row has an entry outside the stage its row belongs to.
+/// The identity entries of the zero-cone rows and every stage's dynamics entries (none of the
+/// variables `without_column`); `None` if a zero-cone row has an entry outside the stage its
+/// row belongs to.
 fn dynamics(
     s: &QpStructure,
     l: &Layout,
     at: &[(usize, usize)],
     stage_of: &[(usize, bool)],
+    without_column: &[bool],
     stages: &mut [StagePlan],
 ) -> Option<Vec<usize>> {
     let nx = l.nx;
     let mut identity = vec![usize::MAX; s.n_zero];
-    for j in 0..s.n {
+    for j in (0..s.n).filter(|&j| !without_column[j]) {
         let (k, loc) = at[j];
         for pos in s.a_colptr[j]..s.a_colptr[j + 1] {
             let r = s.a_rowval[pos];

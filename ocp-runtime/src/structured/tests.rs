@@ -28,7 +28,7 @@ pub(crate) fn qps(kind: Kind, ahead: f64, spread: f64, seed: u64) -> (QpStructur
 }
 
 /// The elastic QPs (elastic weight `weight`) at the same points as [`qps`].
-fn elastic_qps(
+pub(crate) fn elastic_qps(
     kind: Kind,
     ahead: f64,
     spread: f64,

@@ -265,16 +265,19 @@ fn in_hessian(s: &QpStructure) -> Vec<bool> {
     used
 }
 
-/// For an elastic variable `j` relaxing row `r`, without a Hessian entry: when its only
-/// entries are in `r` and in a single-entry non-negative row (its bound), the position of its
-/// entry in `r`, that bound row (index among the non-negative rows) and the position there.
+/// A bounded elastic variable's entries: the position of its entry in the row it relaxes, its
+/// bound row (index among the non-negative rows) and the position of its entry there.
+type Bounded = (usize, usize, usize);
+
+/// For an elastic variable `j` relaxing row `r`, without a Hessian entry: its [`Bounded`]
+/// entries when its only entries are in `r` and in a single-entry non-negative row.
 fn bounded_elastic(
     s: &QpStructure,
     j: usize,
     r: usize,
     by_row: &[Vec<(usize, usize)>],
     in_hessian: &[bool],
-) -> Option<(usize, usize, usize)> {
+) -> Option<Bounded> {
     let span = s.a_colptr[j]..s.a_colptr[j + 1];
     if in_hessian[j] || span.len() != 2 {
         return None;
@@ -332,7 +335,7 @@ fn elastic_pairs(
     by_row: &[Vec<(usize, usize)>],
     in_hessian: &[bool],
 ) -> Vec<ElasticPair> {
-    let mut of_row: Vec<Vec<(usize, (usize, usize, usize))>> = vec![Vec::new(); s.n_zero];
+    let mut of_row: Vec<Vec<(usize, Bounded)>> = vec![Vec::new(); s.n_zero];
     let mut count = vec![0usize; s.n_zero];
     for (j, r) in elastic_vars(s, relaxed).filter(|&(_, r)| r < s.n_zero) {
         count[r] += 1;

@@ -128,12 +128,10 @@ impl Pair {
         [0, 1].map(|i| self.rd[i] + self.a_bound[i] * v[ep.bound[i]])
     }
 
-    /// The larger dual residual of `p` and `n`, from those of their own terms and the reduced
-    /// residual `rho` of their column.
-    fn residual(&self, own: [f64; 2], rho: f64) -> f64 {
-        (own[0] + self.coef[0] * rho)
-            .abs()
-            .max((own[1] + self.coef[1] * rho).abs())
+    /// The dual residuals of `p` and `n` (absolute), from those of their own terms and the
+    /// reduced residual `rho` of their column.
+    fn residuals(&self, own: [f64; 2], rho: f64) -> [f64; 2] {
+        [0, 1].map(|i| (own[i] + self.coef[i] * rho).abs())
     }
 }
 
@@ -432,15 +430,22 @@ impl Ipm {
         for g in self.st.iter().flat_map(|st| &st.g) {
             scale[1] = scale[1].max(g.abs());
         }
-        let mut dres =
-            reduced_residual(&self.plan, &self.st, &self.rd, &mut self.lam, &mut self.rho);
+        let (mut dres, _) = reduced_residual(
+            &self.plan,
+            &self.st,
+            &self.rd,
+            &self.w,
+            &mut self.lam,
+            &mut self.rho,
+        );
         for v in &self.soft {
             scale[1] = scale[1].max(v.cost.abs());
             dres = dres.max(v.rd.abs());
         }
         for (v, &rho) in self.pairs.iter().zip(&self.rho) {
             scale[1] = scale[1].max(v.cost[0].abs()).max(v.cost[1].abs());
-            dres = dres.max(v.residual(v.rd, rho));
+            let [rp, rn] = v.residuals(v.rd, rho);
+            dres = dres.max(rp).max(rn);
         }
         let gap: f64 = self.s.iter().zip(&self.z).map(|(s, z)| s * z).sum();
         scale[2] = pobj.abs();
@@ -475,9 +480,11 @@ impl Ipm {
     }
 
     /// Whether the duals certify that the rows cannot be met on the dynamics (a Farkas
-    /// certificate): with `y = z / max z`, the reduced residual of `C' y` is at most
+    /// certificate): with `y = z / max z`, the reduced residual `e` of `C' y` is at most
     /// `INFEASIBILITY_TOL` times `y' (C w - h) > 0`, so that `y' C w`, nearly the same at
-    /// every point on the dynamics, exceeds `y' h`.
+    /// every point on the dynamics, exceeds `y' h`; and `|e|' |w|` is at most half of that
+    /// margin, so that the margin is not the product of a small residual and a far iterate
+    /// (`y' C w` at another point on the dynamics differs from it by `e' (w' - w)`).
     fn certifies_infeasibility(&mut self) -> bool {
         let zmax = self.z.iter().fold(0.0f64, |m, z| m.max(*z));
         if !(zmax > 0.0 && zmax.is_finite()) {
@@ -492,23 +499,26 @@ impl Ipm {
             margin += y * (self.cw[r] - self.h[r]);
             self.c.add_to(r, y, &mut self.rd_inf[row.stage]);
         }
-        let soft = self.soft.iter().zip(&self.plan.soft).map(|(v, sr)| {
-            let y = |r: usize| self.z[r] / zmax;
-            (v.a_row * y(sr.row) + v.a_bound * y(sr.bound)).abs()
-        });
-        let residual = reduced_residual(
+        let (mut residual, mut work) = reduced_residual(
             &self.plan,
             &self.st,
             &self.rd_inf,
+            &self.w,
             &mut self.lam_inf,
             &mut self.rho,
         );
-        let pairs = self.pairs.iter().zip(&self.plan.pairs).zip(&self.rho);
-        let pairs = pairs.map(|((v, ep), &rho)| {
-            let own = [0, 1].map(|i| v.a_bound[i] * self.z[ep.bound[i]] / zmax);
-            v.residual(own, rho)
-        });
-        margin > 0.0 && soft.chain(pairs).fold(residual, f64::max) <= INFEASIBILITY_TOL * margin
+        let y = |r: usize| self.z[r] / zmax;
+        for (v, sr) in self.soft.iter().zip(&self.plan.soft) {
+            let e = (v.a_row * y(sr.row) + v.a_bound * y(sr.bound)).abs();
+            residual = residual.max(e);
+            work += e * v.t.abs();
+        }
+        for ((v, ep), &rho) in self.pairs.iter().zip(&self.plan.pairs).zip(&self.rho) {
+            let e = v.residuals([0, 1].map(|i| v.a_bound[i] * y(ep.bound[i])), rho);
+            residual = residual.max(e[0]).max(e[1]);
+            work += e[0] * v.x[0].abs() + e[1] * v.x[1].abs();
+        }
+        margin > 0.0 && residual <= INFEASIBILITY_TOL * margin && work <= 0.5 * margin
     }
 
     /// One predictor-corrector step; false if the Newton system could not be factored.
@@ -698,15 +708,18 @@ fn shift_positive(v: &mut [f64]) {
 
 /// The multipliers `lam` of the zero-cone rows of the stage-wise form from stationarity on
 /// the state columns of `rd`, stage by stage backwards; returns the largest residual left on
-/// the other columns but the elastic pairs', whose residuals go to `rho`.
+/// the other columns but the elastic pairs' (whose residuals go to `rho`), and the sum of
+/// those residuals' magnitudes times the magnitudes of `w` there.
 fn reduced_residual(
     plan: &Plan,
     st: &[Stage],
     rd: &[Vec<f64>],
+    w: &[Vec<f64>],
     lam: &mut [f64],
     rho: &mut [f64],
-) -> f64 {
+) -> (f64, f64) {
     let mut dres: f64 = 0.0;
+    let mut work = 0.0;
     for k in (0..st.len()).rev() {
         let (nx, nf, nw) = (st[k].nx, st[k].nf, st[k].nw);
         let sp = &plan.stages[k];
@@ -721,10 +734,13 @@ fn reduced_residual(
                 Some(f) if c < nx => lam[f + c] = r,
                 _ => match sp.pair_of[c] {
                     Some(i) => rho[i] = r,
-                    None => dres = dres.max(r.abs()),
+                    None => {
+                        dres = dres.max(r.abs());
+                        work += r.abs() * w[k][c].abs();
+                    }
                 },
             }
         }
     }
-    dres
+    (dres, work)
 }

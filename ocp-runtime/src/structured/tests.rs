@@ -266,6 +266,27 @@ fn elastic_qps_are_solved_as_clarabel_solves_them() {
 }
 
 #[test]
+fn elastic_qps_of_a_large_weight_are_not_taken_for_infeasible() {
+    // The SQP raises the elastic weight tenfold per iteration of its elastic phase. With a
+    // weight of 1e6 the least-squares start lies far out, where `y' (C w - h)` is large
+    // for any `y` with a small reduced residual: no certificate of infeasibility there.
+    for (k, kind) in [Kind::Dc, Kind::Dcbf, Kind::Scmpc, Kind::Ours]
+        .into_iter()
+        .enumerate()
+    {
+        let (solved, _) = agree_on(
+            kind,
+            elastic_qps(kind, 0.9, 0.05, 31 + k as u64, 1e6),
+            false,
+        );
+        assert_eq!(
+            solved, COUNT,
+            "{kind:?}: {solved} of {COUNT} elastic QPs solved"
+        );
+    }
+}
+
+#[test]
 fn a_structure_without_stages_goes_to_clarabel() {
     let (mut s, data) = qps(Kind::Dc, 3.0, 0.0, 1);
     s.stages = None;

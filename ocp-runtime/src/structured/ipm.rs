@@ -169,6 +169,8 @@ pub(super) struct Ipm {
     x0: Vec<f64>,
     tmp: Vec<f64>,
     pub iterations: usize,
+    /// The factor the QP's cost is divided by in the solve (its duals multiplied by).
+    cost_scale: f64,
 }
 
 impl Ipm {
@@ -211,6 +213,7 @@ impl Ipm {
             x0: vec![0.0; nx],
             tmp: vec![0.0; nw_max],
             iterations: 0,
+            cost_scale: 1.0,
             plan,
         }
     }
@@ -238,8 +241,11 @@ impl Ipm {
             if !(pres.is_finite() && dres.is_finite() && gap.is_finite()) {
                 return Outcome::Unfinished;
             }
+            // The dual tests in the QP's own units: the residuals of the scaled cost times
+            // `cost_scale` against `tol` times one plus the QP's own scales.
+            let unit = 1.0 / self.cost_scale;
             let feasible = pres <= tol * (1.0 + scale[0]);
-            if feasible && dres <= tol * (1.0 + scale[1]) && gap <= tol * (1.0 + scale[2]) {
+            if feasible && dres <= tol * (unit + scale[1]) && gap <= tol * (unit + scale[2]) {
                 self.write(a, x, y);
                 return Outcome::Solved;
             }
@@ -265,15 +271,24 @@ impl Ipm {
         if !(p.iter().chain(q).chain(a).chain(b).all(|v| v.is_finite())) {
             return false;
         }
+        // The elastic QP's cost is divided by its largest linear coefficient (at least the
+        // elastic weight, which grows to 1e6 and more), so that its start and its barrier stay
+        // in proportion to its rows; the normal QP's cost is taken as it is.
+        let sigma = if self.plan.relaxes_rows {
+            q.iter().fold(1.0f64, |m, v| m.max(v.abs()))
+        } else {
+            1.0
+        };
+        self.cost_scale = sigma;
         for (sp, st) in self.plan.stages.iter().zip(&mut self.st) {
             let nw = st.nw;
             st.h.fill(0.0);
             for &(pos, i, j) in &sp.hessian {
-                st.h[i * nw + j] = p[pos];
-                st.h[j * nw + i] = p[pos];
+                st.h[i * nw + j] = p[pos] / sigma;
+                st.h[j * nw + i] = p[pos] / sigma;
             }
             for (g, &var) in st.g.iter_mut().zip(&sp.vars) {
-                *g = q[var];
+                *g = q[var] / sigma;
             }
             st.f.fill(0.0);
             for &(pos, i, j) in &sp.dynamics {
@@ -289,7 +304,7 @@ impl Ipm {
         for (v, sr) in self.soft.iter_mut().zip(&self.plan.soft) {
             v.a_row = a[sr.at_row];
             v.a_bound = a[sr.at_bound];
-            v.cost = q[sr.var];
+            v.cost = q[sr.var] / sigma;
         }
         for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
             let (a_p, a_n) = (a[ep.at_row[0]], a[ep.at_row[1]]);
@@ -298,7 +313,7 @@ impl Ipm {
             }
             v.coef = [1.0, a_n / a_p];
             v.a_bound = ep.at_bound.map(|pos| a[pos]);
-            v.cost = [q[ep.p], q[ep.n]];
+            v.cost = [q[ep.p] / sigma, q[ep.n] / sigma];
             self.st[ep.stage].g[ep.col] = 0.0;
         }
         for (r, row) in self.plan.rows.iter().enumerate() {
@@ -694,6 +709,9 @@ impl Ipm {
                     Entry::Local(_) => {}
                 }
             }
+        }
+        for v in y.iter_mut() {
+            *v *= self.cost_scale;
         }
     }
 }

@@ -6,7 +6,7 @@
 //! each solve runs the interior point of [`ipm`], whose Newton systems cost `O(N)` small
 //! dense factorisations. A solve it does not finish (an infeasible or degenerate QP, the
 //! iteration limit) goes to Clarabel; so does every solve of a structure it does not cover,
-//! and the elastic QP unless [`StructuredSettings::elastic`] asks for it. Statuses and
+//! and the elastic QP when [`StructuredSettings::elastic`] is off. Statuses and
 //! multipliers follow the conventions of [`QpBackend`].
 
 mod ipm;
@@ -21,15 +21,23 @@ use ipm::Outcome;
 use std::time::Instant;
 
 /// Settings of [`StructuredQp`].
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StructuredSettings {
     /// Clarabel's settings, for the solves the interior point does not finish.
     pub fallback: ClarabelSettings,
     /// Whether a QP with variables beyond its stage layout (the elastic QP, whose elastic
-    /// variables relax every row) goes to the interior point too; off by default, since with
-    /// the dynamics rows' elastic variables in every stage's eliminated block it takes longer
-    /// than Clarabel on them.
+    /// variables relax every row) goes to the interior point too (on by default); off, it
+    /// goes to Clarabel.
     pub elastic: bool,
+}
+
+impl Default for StructuredSettings {
+    fn default() -> Self {
+        StructuredSettings {
+            fallback: ClarabelSettings::default(),
+            elastic: true,
+        }
+    }
 }
 
 /// Counts of the solves of one [`StructuredQp`], by who answered.

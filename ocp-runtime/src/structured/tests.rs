@@ -197,11 +197,13 @@ fn agree_on(kind: Kind, (s, data): (QpStructure, Vec<QpData>), unique: bool) -> 
                     (f - f_ref).abs() <= 1e-8 * (1.0 + f_ref.abs()),
                     "{kind:?} QP {i}: objective {f}, Clarabel {f_ref}"
                 );
-                // The multipliers need not be unique (active rows can be dependent): ours
-                // must satisfy the KKT conditions, as Clarabel's do.
+                // The multipliers need not be unique (active rows can be dependent, and then
+                // ours can be far larger than Clarabel's): ours must satisfy the KKT
+                // conditions, as Clarabel's do, relative to the larger of the two.
                 let e = kkt_error(&sref, d, ours.primal(), ours.dual());
                 let e_ref = kkt_error(&sref, d, reference.primal(), reference.dual());
-                let scale = 1.0 + max_abs(&d.q) + max_abs(reference.dual());
+                let duals = max_abs(reference.dual()).max(max_abs(ours.dual()));
+                let scale = 1.0 + max_abs(&d.q) + duals;
                 assert!(
                     e <= 1e-7 * scale,
                     "{kind:?} QP {i}: KKT error {e:e} (Clarabel {e_ref:e})"
@@ -358,18 +360,20 @@ fn objective(st: &QpStructure, d: &QpData, x: &[f64]) -> f64 {
 }
 
 #[test]
-fn the_elastic_qp_goes_to_clarabel_unless_asked_for() {
+fn the_elastic_qp_goes_to_clarabel_when_asked_to() {
     let (s, data) = elastic_qps(Kind::Dc, 0.9, 0.05, 2, 10.0);
-    let mut qp = StructuredQp::create(s.clone(), request(), &StructuredSettings::default());
+    assert!(
+        StructuredQp::create(s.clone(), request(), &StructuredSettings::default()).is_structured()
+    );
+    let off = StructuredSettings {
+        elastic: false,
+        ..StructuredSettings::default()
+    };
+    let mut qp = StructuredQp::create(s, request(), &off);
     assert!(!qp.is_structured());
     let d = &data[0];
     assert_eq!(qp.solve(&d.p, &d.q, &d.a, &d.b), QpStatus::Solved);
     assert_eq!(qp.counts().fallback, 1);
-    let asked = StructuredSettings {
-        elastic: true,
-        ..StructuredSettings::default()
-    };
-    assert!(StructuredQp::create(s, request(), &asked).is_structured());
 }
 
 #[test]

@@ -145,8 +145,8 @@ def clarabel_section(rows, groups):
     close = sum(r["sqp"]["status"] == r["clarabel"]["status"]
                 and du(r["sqp"]["u0"], r["clarabel"]["u0"]) <= 1e-6 for r in rows)
     lines = ["", "Our SQP with Clarabel alone (`ClarabelQp`) beside the same SQP with the "
-             "default backend (`StructuredQp`: the Riccati interior point, Clarabel for what it "
-             "does not finish and for the elastic QPs), timed in the same replays (wall time in "
+             "default backend (`StructuredQp`: the Riccati interior point, elastic QPs included, "
+             "Clarabel for what it does not finish), timed in the same replays (wall time in "
              f"ms); the status is the same on {same} of {len(rows)} instances, and u0 within "
              f"1e-6 on {close} of those:", ""]
     lines += clarabel_table(groups)
@@ -279,13 +279,13 @@ PHASES = [("functions", "f, g, c"), ("jacobian", "Jacobian"), ("hessian", "Hessi
           ("elastic_qp", "elastic QPs"), ("line_search", "line search"),
           ("restarts", "restarts"), ("other", "other")]
 # The QP backends: the guessed active set and the backend, and the phases that hold their QPs,
-# for the replay with the default backend ("profile": the structured one, whose elastic QPs go
-# to Clarabel) and with Clarabel alone ("profile_clarabel").
+# for the replay with the default backend ("profile": the structured one, elastic QPs
+# included) and with Clarabel alone ("profile_clarabel").
 BACKENDS = {
     "profile": [("guessed active set, answered", "guessed_qp"),
                 ("guessed active set, not answered", "failed_guess"),
                 ("structured: steps, corrections, tight QPs", "backend_qp"),
-                ("Clarabel: elastic QPs (with their assembly)", "elastic_qp")],
+                ("structured: elastic QPs (with their assembly)", "elastic_qp")],
     "profile_clarabel": [("guessed active set, answered", "guessed_qp"),
                          ("guessed active set, not answered", "failed_guess"),
                          ("Clarabel: steps, corrections, tight QPs", "backend_qp"),

@@ -305,15 +305,19 @@ fn elastic_vars<'a>(
 }
 
 /// The [`SoftRow`]s among the variables beyond the layout, with the entries `by_row` of the
-/// non-negative rows.
+/// non-negative rows: the bounded elastic variables of the rows that only one relaxes.
 fn soft_rows(
     s: &QpStructure,
     relaxed: &[usize],
     by_row: &[Vec<(usize, usize)>],
     in_hessian: &[bool],
 ) -> Vec<SoftRow> {
+    let mut count = vec![0usize; s.m];
+    for (_, r) in elastic_vars(s, relaxed) {
+        count[r] += 1;
+    }
     elastic_vars(s, relaxed)
-        .filter(|&(_, r)| r >= s.n_zero)
+        .filter(|&(_, r)| r >= s.n_zero && count[r] == 1)
         .filter_map(|(j, r)| {
             let (at_row, bound, at_bound) = bounded_elastic(s, j, r, by_row, in_hessian)?;
             Some(SoftRow {

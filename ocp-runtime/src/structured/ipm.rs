@@ -308,7 +308,7 @@ impl Ipm {
         }
         for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
             let (a_p, a_n) = (a[ep.at_row[0]], a[ep.at_row[1]]);
-            if a_p == 0.0 {
+            if a_p == 0.0 || a_n == 0.0 {
                 return false;
             }
             v.coef = [1.0, a_n / a_p];

@@ -6,8 +6,9 @@
 //! and every step solves the Newton system on its null space by the Riccati recursion. The
 //! multipliers of the dynamics are recovered from stationarity on the state columns, stage by
 //! stage backwards; the dual residual left on the other columns is the one the convergence
-//! test reads. The elastic variables of [`SoftRow`]s are eliminated row by row in each Newton
-//! system: their row enters the stage with the series weight of its own and its bound row's.
+//! test reads. The variables of [`SoftRow`]s (elastic variables, slacks) are eliminated row by
+//! row in each Newton system: their row enters the stage with the series weight of its own
+//! and its bound row's.
 //! An [`ElasticPair`] is one column `d` of its stage: the pair's own terms (costs, bound rows)
 //! minimised for a given step of `d` leave a diagonal weight and a linear term on `d`.
 
@@ -84,11 +85,13 @@ impl Rows {
 }
 
 /// The values of one [`SoftRow`]'s variable `t` during a solve: its entries in its row and
-/// its bound row, its cost, value and step, its dual residual and its Newton pivot.
+/// its bound row, its diagonal Hessian entry and cost, value and step, its dual residual and
+/// its Newton pivot.
 #[derive(Clone, Copy, Debug, Default)]
 struct Soft {
     a_row: f64,
     a_bound: f64,
+    hess: f64,
     cost: f64,
     t: f64,
     dt: f64,
@@ -99,7 +102,7 @@ struct Soft {
 impl Soft {
     /// The dual residual of `t` at the row multipliers `z`.
     fn residual(&self, sr: &SoftRow, z: &[f64]) -> f64 {
-        self.cost + self.a_row * z[sr.row] + self.a_bound * z[sr.bound]
+        self.hess * self.t + self.cost + self.a_row * z[sr.row] + self.a_bound * z[sr.bound]
     }
 }
 
@@ -305,6 +308,7 @@ impl Ipm {
             v.a_row = a[sr.at_row];
             v.a_bound = a[sr.at_bound];
             v.cost = q[sr.var] / sigma;
+            v.hess = sr.at_hessian.map_or(0.0, |pos| p[pos] / sigma);
         }
         for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
             let (a_p, a_n) = (a[ep.at_row[0]], a[ep.at_row[1]]);
@@ -482,7 +486,7 @@ impl Ipm {
             self.c.add_to(r, self.z[r], &mut self.rd[row.stage]);
         }
         for (v, sr) in self.soft.iter_mut().zip(&self.plan.soft) {
-            pobj += v.cost * v.t;
+            pobj += v.t * (0.5 * v.hess * v.t + v.cost);
             v.rd = v.residual(sr, &self.z);
         }
         for (v, ep) in self.pairs.iter_mut().zip(&self.plan.pairs) {
@@ -584,8 +588,9 @@ impl Ipm {
         // A soft row's `t` eliminated: its row's weight in series with its bound row's.
         for (v, sr) in self.soft.iter_mut().zip(&self.plan.soft) {
             let (wr, wb) = (self.weight[sr.row], self.weight[sr.bound]);
-            v.pivot = wr * v.a_row * v.a_row + wb * v.a_bound * v.a_bound;
-            self.weight[sr.row] = wr * wb * v.a_bound * v.a_bound / v.pivot;
+            let own = v.hess + wb * v.a_bound * v.a_bound;
+            v.pivot = own + wr * v.a_row * v.a_row;
+            self.weight[sr.row] = wr * own / v.pivot;
         }
         for (r, row) in self.plan.rows.iter().enumerate() {
             let (cols, vals) = self.c.row(r);

@@ -14,8 +14,9 @@
 //! constants.
 //!
 //! An elastic variable of a non-negative row that meets nothing but that row and its own
-//! bound row (no Hessian entry) gets no column: it is a [`SoftRow`], eliminated with its two
-//! rows, as soft constraints are in HPIPM. The two elastic variables `p, n` of one zero-cone
+//! bound row (no Hessian entry), and likewise a slack of the layout (a diagonal Hessian entry
+//! at most), gets no column: it is a [`SoftRow`], eliminated with its two rows, as soft
+//! constraints are in HPIPM. The two elastic variables `p, n` of one zero-cone
 //! row, each meeting only that row and its own bound row, share one column: an
 //! [`ElasticPair`], whose column `d = p + (a_n / a_p) n` is all the dynamics (and the rows
 //! moved through them) see.
@@ -44,8 +45,9 @@ pub(super) struct RowPlan {
     pub cols: Vec<usize>,
 }
 
-/// An elastic variable eliminated with the row it relaxes: the variable, that row and its
-/// bound row (indices of [`Plan::rows`]), and the positions in `A` of its entries in each.
+/// An elastic variable or a slack eliminated with the row it relaxes: the variable, that row
+/// and its bound row (indices of [`Plan::rows`]), and the positions in `A` of its entries in
+/// each.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) struct SoftRow {
     pub var: usize,
@@ -53,6 +55,8 @@ pub(super) struct SoftRow {
     pub bound: usize,
     pub at_row: usize,
     pub at_bound: usize,
+    /// The position in `P` of its diagonal Hessian entry, if it has one.
+    pub at_hessian: Option<usize>,
 }
 
 /// The elastic variables `p, n` of one zero-cone row, sharing the column `col` of their stage
@@ -190,7 +194,15 @@ impl Plan {
         let mut by_row = rows_of(s);
         let stage_of = variable_stages(s, lay, &l, &relaxed, &by_row, fixed_x0)?;
         let in_hessian = in_hessian(s);
-        let soft = soft_rows(s, &relaxed, &by_row, &in_hessian);
+        let mut soft = soft_rows(s, &relaxed, &by_row, &in_hessian);
+        soft.extend(soft_slacks(s, first_extra, covered, &by_row));
+        // A row with two of them (a slack and the elastic variable relaxing its row) keeps
+        // both as columns: its weight can be replaced once.
+        let mut per_row = vec![0usize; s.n_nonneg];
+        for sr in &soft {
+            per_row[sr.row] += 1;
+        }
+        soft.retain(|sr| per_row[sr.row] == 1);
         let mut pairs = elastic_pairs(s, &relaxed, &by_row, &in_hessian);
         // Without a column: the soft rows' variables and every pair's `n`; out of the rows
         // (whose entries on them are handled apart): those and every pair's `p`.
@@ -225,7 +237,7 @@ impl Plan {
             stages[pair.stage].pair_of[pair.col] = Some(i);
         }
         let identity = dynamics(s, &l, &at, &stage_of, &without_column, &mut stages)?;
-        for j in 0..s.n {
+        for j in (0..s.n).filter(|&j| !without_column[j]) {
             for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
                 let (ki, li) = at[s.p_rowval[pos]];
                 let (kj, lj) = at[j];
@@ -326,9 +338,64 @@ fn soft_rows(
                 bound,
                 at_row,
                 at_bound,
+                at_hessian: None,
             })
         })
         .collect()
+}
+
+/// The [`SoftRow`]s among the layout's extra variables (`first_extra..covered`, the slacks):
+/// those with two entries, one in a single-entry non-negative row (their bound) and one in a
+/// non-negative row no other such slack meets, and no Hessian entry but their diagonal one.
+fn soft_slacks(
+    s: &QpStructure,
+    first_extra: usize,
+    covered: usize,
+    by_row: &[Vec<(usize, usize)>],
+) -> Vec<SoftRow> {
+    let mut diagonal = vec![None; s.n];
+    let mut coupled = vec![false; s.n];
+    for j in 0..s.n {
+        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
+            let i = s.p_rowval[pos];
+            if i == j {
+                diagonal[j] = Some(pos);
+            } else {
+                coupled[i] = true;
+                coupled[j] = true;
+            }
+        }
+    }
+    let entries = |j: usize| (s.a_colptr[j]..s.a_colptr[j + 1]).map(|pos| (pos, s.a_rowval[pos]));
+    let candidate = |j: usize| -> Option<SoftRow> {
+        if coupled[j] || s.a_colptr[j + 1] - s.a_colptr[j] != 2 {
+            return None;
+        }
+        let (mut row, mut bound) = (None, None);
+        for (pos, r) in entries(j) {
+            let nonneg = r.checked_sub(s.n_zero)?;
+            if by_row[nonneg].len() == 1 {
+                bound = Some((nonneg, pos));
+            } else {
+                row = Some((nonneg, pos));
+            }
+        }
+        let ((row, at_row), (bound, at_bound)) = (row?, bound?);
+        Some(SoftRow {
+            var: j,
+            row,
+            bound,
+            at_row,
+            at_bound,
+            at_hessian: diagonal[j],
+        })
+    };
+    let found: Vec<SoftRow> = (first_extra..covered).filter_map(candidate).collect();
+    let mut count = vec![0usize; s.n_nonneg];
+    for sr in &found {
+        count[sr.row] += 1;
+    }
+    found.into_iter().filter(|sr| count[sr.row] == 1).collect()
 }
 
 /// The [`ElasticPair`]s among the variables beyond the layout: the zero-cone rows relaxed by

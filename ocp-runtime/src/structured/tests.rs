@@ -289,6 +289,19 @@ fn elastic_qps_of_a_large_weight_are_not_taken_for_infeasible() {
 }
 
 #[test]
+fn the_soft_controllers_slacks_are_eliminated_with_their_rows() {
+    // Each slack of a softened D-CBF row meets its row and its bound row and has a diagonal
+    // Hessian entry only: it gets no column of its own.
+    for kind in [Kind::Scmpc, Kind::Ours] {
+        let (s, _) = qps(kind, 3.0, 0.05, 5);
+        let lay = s.stages.clone().expect("stages");
+        let plan = plan::Plan::new(&s).expect("stage structure");
+        assert_eq!(plan.soft.len(), lay.extra_stage.len(), "{kind:?}");
+        assert!(plan.stages.iter().all(|st| st.separable == 0), "{kind:?}");
+    }
+}
+
+#[test]
 fn a_structure_without_stages_goes_to_clarabel() {
     let (mut s, data) = qps(Kind::Dc, 3.0, 0.0, 1);
     s.stages = None;

@@ -193,17 +193,17 @@ impl Plan {
         };
         let mut by_row = rows_of(s);
         let stage_of = variable_stages(s, lay, &l, &relaxed, &by_row, fixed_x0)?;
-        let in_hessian = in_hessian(s);
-        let mut soft = soft_rows(s, &relaxed, &by_row, &in_hessian);
-        soft.extend(soft_slacks(s, first_extra, covered, &by_row));
-        // A row with two of them (a slack and the elastic variable relaxing its row) keeps
-        // both as columns: its weight can be replaced once.
+        let hessian = HessianUse::new(s);
+        let mut soft = soft_rows(s, &relaxed, &by_row, &hessian);
+        soft.extend(soft_slacks(s, first_extra, covered, &by_row, &hessian));
+        // A row with two of them (two elastic variables, or a slack and the elastic variable
+        // relaxing its row) keeps them as columns: its weight can be replaced once.
         let mut per_row = vec![0usize; s.n_nonneg];
         for sr in &soft {
             per_row[sr.row] += 1;
         }
         soft.retain(|sr| per_row[sr.row] == 1);
-        let mut pairs = elastic_pairs(s, &relaxed, &by_row, &in_hessian);
+        let mut pairs = elastic_pairs(s, &relaxed, &by_row, &hessian);
         // Without a column: the soft rows' variables and every pair's `n`; out of the rows
         // (whose entries on them are handled apart): those and every pair's `p`.
         let mut without_column = vec![false; s.n];
@@ -265,21 +265,63 @@ impl Plan {
     }
 }
 
-/// Whether each variable has an entry in the Hessian.
-fn in_hessian(s: &QpStructure) -> Vec<bool> {
-    let mut used = vec![false; s.n];
-    for j in 0..s.n {
-        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
-            used[j] = true;
-            used[s.p_rowval[pos]] = true;
+/// Each variable's entries in the Hessian: the position of its diagonal entry, if any, and
+/// whether it has one off the diagonal.
+struct HessianUse {
+    diagonal: Vec<Option<usize>>,
+    coupled: Vec<bool>,
+}
+
+impl HessianUse {
+    fn new(s: &QpStructure) -> Self {
+        let mut diagonal = vec![None; s.n];
+        let mut coupled = vec![false; s.n];
+        for j in 0..s.n {
+            for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
+                let i = s.p_rowval[pos];
+                if i == j {
+                    diagonal[j] = Some(pos);
+                } else {
+                    coupled[i] = true;
+                    coupled[j] = true;
+                }
+            }
         }
+        HessianUse { diagonal, coupled }
     }
-    used
+
+    /// Whether variable `j` has any Hessian entry.
+    fn any(&self, j: usize) -> bool {
+        self.coupled[j] || self.diagonal[j].is_some()
+    }
 }
 
 /// A bounded elastic variable's entries: the position of its entry in the row it relaxes, its
 /// bound row (index among the non-negative rows) and the position of its entry there.
 type Bounded = (usize, usize, usize);
+
+/// Variable `j`'s entries when it has exactly two, one of them in a single-entry non-negative
+/// row (its bound): the other entry's row and position, and the bound row (index among the
+/// non-negative rows) and the position there.
+fn row_and_bound(
+    s: &QpStructure,
+    j: usize,
+    by_row: &[Vec<(usize, usize)>],
+) -> Option<((usize, usize), (usize, usize))> {
+    let span = s.a_colptr[j]..s.a_colptr[j + 1];
+    if span.len() != 2 {
+        return None;
+    }
+    let (mut row, mut bound) = (None, None);
+    for pos in span {
+        let r = s.a_rowval[pos];
+        match r.checked_sub(s.n_zero) {
+            Some(k) if by_row[k].len() == 1 => bound = Some((k, pos)),
+            _ => row = Some((r, pos)),
+        }
+    }
+    Some((row?, bound?))
+}
 
 /// For an elastic variable `j` relaxing row `r`, without a Hessian entry: its [`Bounded`]
 /// entries when its only entries are in `r` and in a single-entry non-negative row.
@@ -288,23 +330,13 @@ fn bounded_elastic(
     j: usize,
     r: usize,
     by_row: &[Vec<(usize, usize)>],
-    in_hessian: &[bool],
+    hessian: &HessianUse,
 ) -> Option<Bounded> {
-    let span = s.a_colptr[j]..s.a_colptr[j + 1];
-    if in_hessian[j] || span.len() != 2 {
+    if hessian.any(j) {
         return None;
     }
-    let (mut at_row, mut bound) = (None, None);
-    for pos in span {
-        let row = s.a_rowval[pos];
-        if row == r {
-            at_row = Some(pos);
-        } else if row >= s.n_zero && by_row[row - s.n_zero].len() == 1 {
-            bound = Some((row - s.n_zero, pos));
-        }
-    }
-    let (bound, at_bound) = bound?;
-    Some((at_row?, bound, at_bound))
+    let ((row, at_row), (bound, at_bound)) = row_and_bound(s, j, by_row)?;
+    (row == r).then_some((at_row, bound, at_bound))
 }
 
 /// The variables beyond the layout (the last `relaxed.len()`, each relaxing the row given
@@ -316,22 +348,18 @@ fn elastic_vars<'a>(
     (s.n - relaxed.len()..s.n).zip(relaxed.iter().copied())
 }
 
-/// The [`SoftRow`]s among the variables beyond the layout, with the entries `by_row` of the
-/// non-negative rows: the bounded elastic variables of the rows that only one relaxes.
+/// The [`SoftRow`]s among the variables beyond the layout: their bounded elastic variables of
+/// non-negative rows, with the entries `by_row` of the non-negative rows.
 fn soft_rows(
     s: &QpStructure,
     relaxed: &[usize],
     by_row: &[Vec<(usize, usize)>],
-    in_hessian: &[bool],
+    hessian: &HessianUse,
 ) -> Vec<SoftRow> {
-    let mut count = vec![0usize; s.m];
-    for (_, r) in elastic_vars(s, relaxed) {
-        count[r] += 1;
-    }
     elastic_vars(s, relaxed)
-        .filter(|&(_, r)| r >= s.n_zero && count[r] == 1)
+        .filter(|&(_, r)| r >= s.n_zero)
         .filter_map(|(j, r)| {
-            let (at_row, bound, at_bound) = bounded_elastic(s, j, r, by_row, in_hessian)?;
+            let (at_row, bound, at_bound) = bounded_elastic(s, j, r, by_row, hessian)?;
             Some(SoftRow {
                 var: j,
                 row: r - s.n_zero,
@@ -345,57 +373,30 @@ fn soft_rows(
 }
 
 /// The [`SoftRow`]s among the layout's extra variables (`first_extra..covered`, the slacks):
-/// those with two entries, one in a single-entry non-negative row (their bound) and one in a
-/// non-negative row no other such slack meets, and no Hessian entry but their diagonal one.
+/// those with two entries, one in a single-entry non-negative row (their bound) and one in
+/// another non-negative row, and no Hessian entry but their diagonal one.
 fn soft_slacks(
     s: &QpStructure,
     first_extra: usize,
     covered: usize,
     by_row: &[Vec<(usize, usize)>],
+    hessian: &HessianUse,
 ) -> Vec<SoftRow> {
-    let mut diagonal = vec![None; s.n];
-    let mut coupled = vec![false; s.n];
-    for j in 0..s.n {
-        for pos in s.p_colptr[j]..s.p_colptr[j + 1] {
-            let i = s.p_rowval[pos];
-            if i == j {
-                diagonal[j] = Some(pos);
-            } else {
-                coupled[i] = true;
-                coupled[j] = true;
-            }
-        }
-    }
-    let entries = |j: usize| (s.a_colptr[j]..s.a_colptr[j + 1]).map(|pos| (pos, s.a_rowval[pos]));
     let candidate = |j: usize| -> Option<SoftRow> {
-        if coupled[j] || s.a_colptr[j + 1] - s.a_colptr[j] != 2 {
+        if hessian.coupled[j] {
             return None;
         }
-        let (mut row, mut bound) = (None, None);
-        for (pos, r) in entries(j) {
-            let nonneg = r.checked_sub(s.n_zero)?;
-            if by_row[nonneg].len() == 1 {
-                bound = Some((nonneg, pos));
-            } else {
-                row = Some((nonneg, pos));
-            }
-        }
-        let ((row, at_row), (bound, at_bound)) = (row?, bound?);
+        let ((row, at_row), (bound, at_bound)) = row_and_bound(s, j, by_row)?;
         Some(SoftRow {
             var: j,
-            row,
+            row: row.checked_sub(s.n_zero)?,
             bound,
             at_row,
             at_bound,
-            at_hessian: diagonal[j],
+            at_hessian: hessian.diagonal[j],
         })
     };
-    let found: Vec<SoftRow> = (first_extra..covered).filter_map(candidate).collect();
-    let mut count = vec![0usize; s.n_nonneg];
-    for sr in &found {
-        count[sr.row] += 1;
-    }
-    found.into_iter().filter(|sr| count[sr.row] == 1).collect()
+    (first_extra..covered).filter_map(candidate).collect()
 }
 
 /// The [`ElasticPair`]s among the variables beyond the layout: the zero-cone rows relaxed by
@@ -404,13 +405,13 @@ fn elastic_pairs(
     s: &QpStructure,
     relaxed: &[usize],
     by_row: &[Vec<(usize, usize)>],
-    in_hessian: &[bool],
+    hessian: &HessianUse,
 ) -> Vec<ElasticPair> {
     let mut of_row: Vec<Vec<(usize, Bounded)>> = vec![Vec::new(); s.n_zero];
     let mut count = vec![0usize; s.n_zero];
     for (j, r) in elastic_vars(s, relaxed).filter(|&(_, r)| r < s.n_zero) {
         count[r] += 1;
-        if let Some(e) = bounded_elastic(s, j, r, by_row, in_hessian) {
+        if let Some(e) = bounded_elastic(s, j, r, by_row, hessian) {
             of_row[r].push((j, e));
         }
     }

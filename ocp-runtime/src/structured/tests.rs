@@ -247,17 +247,16 @@ fn infeasible_qps_get_the_same_verdict_as_clarabel() {
     );
 }
 
-#[test]
-fn elastic_qps_are_solved_as_clarabel_solves_them() {
-    // With the human close ahead the normal QPs of the hard D-CBF are infeasible; their
-    // elastic QPs (every row relaxed, x_0's initial rows too) always have a solution.
+/// [`agree_on`] the elastic QPs of weight `weight` of every controller (seeds from `seed`),
+/// each of which must be solved.
+fn elastic_qps_agree(seed: u64, weight: f64) {
     for (k, kind) in [Kind::Dc, Kind::Dcbf, Kind::Scmpc, Kind::Ours]
         .into_iter()
         .enumerate()
     {
         let (solved, _) = agree_on(
             kind,
-            elastic_qps(kind, 0.9, 0.05, 21 + k as u64, 10.0),
+            elastic_qps(kind, 0.9, 0.05, seed + k as u64, weight),
             false,
         );
         assert_eq!(
@@ -268,24 +267,18 @@ fn elastic_qps_are_solved_as_clarabel_solves_them() {
 }
 
 #[test]
+fn elastic_qps_are_solved_as_clarabel_solves_them() {
+    // With the human close ahead the normal QPs of the hard D-CBF are infeasible; their
+    // elastic QPs (every row relaxed, x_0's initial rows too) always have a solution.
+    elastic_qps_agree(21, 10.0);
+}
+
+#[test]
 fn elastic_qps_of_a_large_weight_are_not_taken_for_infeasible() {
     // The SQP raises the elastic weight tenfold per iteration of its elastic phase. With a
     // weight of 1e6 the least-squares start lies far out, where `y' (C w - h)` is large
     // for any `y` with a small reduced residual: no certificate of infeasibility there.
-    for (k, kind) in [Kind::Dc, Kind::Dcbf, Kind::Scmpc, Kind::Ours]
-        .into_iter()
-        .enumerate()
-    {
-        let (solved, _) = agree_on(
-            kind,
-            elastic_qps(kind, 0.9, 0.05, 31 + k as u64, 1e6),
-            false,
-        );
-        assert_eq!(
-            solved, COUNT,
-            "{kind:?}: {solved} of {COUNT} elastic QPs solved"
-        );
-    }
+    elastic_qps_agree(31, 1e6);
 }
 
 #[test]
